@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# One-time set-up used by `make report` and `make test`:
+#  1. drjit 1.5 aborts the process on libLLVM 14/15 (what a fresh Debian 12 has), so
+#     install libLLVM 19 from Debian when we can (root + apt). Without it phongvsphys
+#     still runs, falling back to Mitsuba's scalar variants with a warning.
+#  2. create .venv and install the package with its test extra.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+VENV=${VENV:-.venv}
+PYTHON=${PYTHON:-python3}
+
+have_new_llvm() {
+    ls /usr/lib/*/libLLVM-1[6-9]*.so* /usr/lib/*/libLLVM.so.1[6-9]* \
+       /usr/lib/*/libLLVM-2[0-9]*.so* /usr/lib/*/libLLVM.so.2[0-9]* >/dev/null 2>&1
+}
+
+if ! have_new_llvm; then
+    if [ "$(id -u)" = "0" ] && command -v apt-get >/dev/null 2>&1; then
+        echo "setup: installing libllvm19 (drjit 1.5 needs libLLVM >= 16)"
+        (apt-get install -y -qq libllvm19 >/dev/null 2>&1 \
+         || { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq libllvm19 >/dev/null 2>&1; }) \
+         || echo "setup: could not install libllvm19; phongvsphys will fall back to scalar variants"
+    else
+        echo "setup: no libLLVM >= 16 found and not root; ask an administrator for 'libllvm19'"
+    fi
+fi
+
+if [ ! -x "$VENV/bin/python" ]; then
+    echo "setup: creating $VENV"
+    "$PYTHON" -m venv "$VENV"
+fi
+if [ ! -f "$VENV/.installed" ] || [ pyproject.toml -nt "$VENV/.installed" ]; then
+    echo "setup: installing phongvsphys and its dependencies into $VENV"
+    "$VENV/bin/python" -m pip install -q --upgrade pip >/dev/null 2>&1 || true
+    "$VENV/bin/python" -m pip install -q -e ".[test]" 2>&1 | grep -v "is ignored: it is neither" || true
+    "$VENV/bin/python" -c "import phongvsphys" && touch "$VENV/.installed"
+fi

@@ -1,0 +1,19 @@
+"""phongvsphys: where, and by how much, the empirical Phong model diverges from physics.
+
+Importing this package first makes sure that drjit will load a libLLVM that works
+(see :mod:`phongvsphys.backend`); only then are drjit and mitsuba imported.
+
+Data flow: ``scenes`` -> renderers (``evaluator``, Mitsuba with the ``phong`` plugin or
+physically based BSDFs) -> ``metrics`` -> ``report``. The formulas live in :mod:`.model`.
+"""
+
+from __future__ import annotations
+
+from .backend import configure_llvm as _configure_llvm
+
+_configure_llvm()
+
+from .backend import default_variant, llvm_status, set_variant  # noqa: E402
+
+__version__ = "0.1.0"
+__all__ = ["set_variant", "default_variant", "llvm_status", "__version__"]

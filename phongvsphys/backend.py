@@ -1,0 +1,252 @@
+"""Choosing a Mitsuba variant safely, and registering this package's plugins in it.
+
+Why this module exists: drjit 1.5 (mitsuba 3.9.1) emits the ``llvm.minimum`` /
+``llvm.maximum`` intrinsics, which libLLVM 14 and 15 cannot lower on x86; the whole
+process then dies with ``LLVM ERROR: Cannot select ... fminimum``. drjit loads libLLVM
+once, when it is first imported, from ``DRJIT_LIBLLVM_PATH`` or else the highest
+``libLLVM*.so*`` it finds. So, before drjit is imported, :func:`configure_llvm` tries each
+candidate library *in a child process* (an abort there costs nothing), caches the verdict
+per (drjit version, library file), and points ``DRJIT_LIBLLVM_PATH`` at one that works.
+
+Nothing here imports drjit or mitsuba at module level: ``phongvsphys/__init__.py`` calls
+:func:`configure_llvm` first, and only then may drjit be imported.
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+import os
+import re
+import subprocess
+import sys
+import warnings
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+
+#: Directories searched for libLLVM, besides drjit's own default lookup.
+LLVM_SEARCH_DIRS = (
+    "/usr/lib/x86_64-linux-gnu", "/usr/lib/aarch64-linux-gnu", "/usr/lib64", "/usr/lib",
+    "/usr/local/lib", "/opt/homebrew/opt/llvm/lib", "/usr/local/opt/llvm/lib",
+)
+
+# The probe exercises exactly what aborts on old libLLVM (min/max lowering).
+_PROBE_SOURCE = r"""
+import drjit as dr
+if not dr.has_backend(dr.JitBackend.LLVM):
+    print("no-llvm-backend"); raise SystemExit(3)
+from drjit.llvm import Float
+x = Float([1.0, 2.0, 3.0])
+y = dr.minimum(x, 1.5) + dr.maximum(x, 2.5) + dr.power(x, 0.5)
+dr.eval(y)
+ref = [3.5 + 1.0, 4.0 + 2.0 ** 0.5, 4.5 + 3.0 ** 0.5]
+assert all(abs(a - b) < 1e-5 for a, b in zip(y.numpy().tolist(), ref)), y
+print("ok")
+"""
+
+
+@dataclass
+class LLVMStatus:
+    """What :func:`configure_llvm` found.
+
+    ``usable``: the LLVM backend can be used without aborting the process.
+    ``library``: the libLLVM file in use (``None``: drjit's own default lookup).
+    ``reason``: one line saying why not, and how to fix it, when ``usable`` is false.
+    """
+
+    usable: bool
+    library: str | None
+    reason: str = ""
+
+
+_status: LLVMStatus | None = None
+
+
+def _cache_file() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "phongvsphys" / "llvm-probe.json"
+
+
+def _drjit_version() -> str:
+    try:
+        return metadata.version("drjit")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def _cache_key(library: str | None) -> str:
+    if library is None:
+        # drjit's default choice depends on which libraries exist: key on that listing.
+        stamp = ",".join(_candidate_libraries())
+    else:
+        try:
+            st = os.stat(library)
+            stamp = f"{os.path.realpath(library)}:{st.st_size}:{int(st.st_mtime)}"
+        except OSError:
+            stamp = f"{library}:missing"
+    return f"{_drjit_version()}|{library}|{stamp}"
+
+
+def _load_cache() -> dict:
+    try:
+        return json.loads(_cache_file().read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def _store_cache(cache: dict) -> None:
+    path = _cache_file()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(cache, indent=1))
+        os.replace(tmp, path)  # atomic: a concurrent reader never sees half a file
+    except OSError:
+        pass  # a read-only home only costs a re-probe next time
+
+
+def _llvm_major(path: str) -> int:
+    m = re.search(r"libLLVM[-.]?(?:so\.)?(\d+)", os.path.basename(path))
+    return int(m.group(1)) if m else 0
+
+
+def _candidate_libraries() -> list[str]:
+    """libLLVM files on this machine, newest major version first, one per real file."""
+    seen, found = set(), []
+    for d in LLVM_SEARCH_DIRS + tuple(sorted(glob.glob("/usr/lib/llvm-*/lib"))):
+        for path in glob.glob(os.path.join(d, "libLLVM*.so*")) + glob.glob(os.path.join(d, "libLLVM*.dylib")):
+            real = os.path.realpath(path)
+            if real in seen or not os.path.isfile(real):
+                continue
+            seen.add(real)
+            found.append(path)
+    return sorted(found, key=lambda p: (_llvm_major(p), p), reverse=True)
+
+
+def probe_llvm(library: str | None, timeout: float = 120.0) -> bool:
+    """Whether drjit's LLVM backend works with ``library`` (``None``: drjit's default).
+
+    Runs a tiny min/max/power kernel in a child Python process, so that an LLVM abort
+    kills only the child. The verdict is cached on disk per drjit version and file.
+    """
+    cache = _load_cache()
+    key = _cache_key(library)
+    if key in cache:
+        return bool(cache[key])
+    env = dict(os.environ)
+    env.pop("DRJIT_LIBLLVM_PATH", None)
+    if library is not None:
+        env["DRJIT_LIBLLVM_PATH"] = library
+    try:
+        proc = subprocess.run([sys.executable, "-c", _PROBE_SOURCE], env=env, timeout=timeout,
+                              capture_output=True, text=True)
+        ok = proc.returncode == 0 and "ok" in proc.stdout
+    except (OSError, subprocess.TimeoutExpired):
+        ok = False
+    cache[key] = ok
+    _store_cache(cache)
+    return ok
+
+
+def configure_llvm() -> LLVMStatus:
+    """Make sure that importing drjit will load a libLLVM that works; idempotent.
+
+    Order: a user-set ``DRJIT_LIBLLVM_PATH`` is honoured (and only checked); else drjit's
+    default lookup; else every ``libLLVM*.so*`` found, newest first. If drjit was imported
+    before phongvsphys, the library is already chosen and is only checked.
+    """
+    global _status
+    if _status is not None:
+        return _status
+    fix = "install libLLVM >= 16 (Debian/Ubuntu: 'apt-get install libllvm19') or set DRJIT_LIBLLVM_PATH to one"
+    user_path = os.environ.get("DRJIT_LIBLLVM_PATH")
+    if user_path:
+        if probe_llvm(user_path):
+            _status = LLVMStatus(True, user_path)
+        else:
+            _status = LLVMStatus(False, user_path,
+                                 f"DRJIT_LIBLLVM_PATH={user_path} does not work with drjit {_drjit_version()}; {fix}")
+        return _status
+    if probe_llvm(None):
+        _status = LLVMStatus(True, None)
+        return _status
+    if "drjit" in sys.modules:
+        _status = LLVMStatus(False, None, f"drjit was imported before phongvsphys with a libLLVM that aborts; "
+                                          f"import phongvsphys first, or {fix}")
+        return _status
+    for lib in _candidate_libraries():
+        if probe_llvm(lib):
+            os.environ["DRJIT_LIBLLVM_PATH"] = lib
+            _status = LLVMStatus(True, lib)
+            return _status
+    found = ", ".join(os.path.basename(p) for p in _candidate_libraries()) or "none"
+    _status = LLVMStatus(False, None, f"no libLLVM that works with drjit {_drjit_version()} (found: {found}); {fix}")
+    return _status
+
+
+def llvm_status() -> LLVMStatus:
+    """The verdict of :func:`configure_llvm` (running it if needed)."""
+    return configure_llvm()
+
+
+def cuda_available() -> bool:
+    """Whether drjit can use a CUDA GPU (checked in-process: a missing GPU does not abort)."""
+    import drjit as dr
+    try:
+        return bool(dr.has_backend(dr.JitBackend.CUDA))
+    except Exception:  # drjit raises if the CUDA driver is broken: treat as absent
+        return False
+
+
+def default_variant(*, warn: bool = True) -> str:
+    """The best variant here: CUDA if a GPU works, else ``llvm_ad_rgb``, else ``scalar_rgb``.
+
+    ``PHONGVSPHYS_VARIANT`` overrides it. Falling back to ``scalar_rgb`` warns once, saying why.
+    """
+    env = os.environ.get("PHONGVSPHYS_VARIANT")
+    if env:
+        return env
+    import mitsuba as mi
+    available = mi.variants()
+    if "cuda_ad_rgb" in available and cuda_available():
+        return "cuda_ad_rgb"
+    status = llvm_status()
+    if status.usable and "llvm_ad_rgb" in available:
+        return "llvm_ad_rgb"
+    if warn:
+        warnings.warn(f"phongvsphys: using the slow scalar_rgb variant: {status.reason}",
+                      RuntimeWarning, stacklevel=3)
+    return "scalar_rgb"
+
+
+_registered: set[str] = set()
+
+
+def set_variant(name: str | None = None) -> str:
+    """Activate a Mitsuba variant, register phongvsphys's plugins for it, return its name.
+
+    Parameter ``name``: a Mitsuba variant such as ``"llvm_ad_rgb"``; ``None`` picks
+    :func:`default_variant`. May be called any number of times, switching variants freely:
+    ``mi.BSDF`` is a different class in each variant, so the plugins are defined and
+    registered once per variant.
+
+    Raises ``ValueError`` for an unknown variant (listing the available ones) and
+    ``RuntimeError`` for an LLVM variant on a machine whose libLLVM would abort drjit.
+    """
+    import mitsuba as mi
+    if name is None:
+        name = default_variant()
+    available = list(mi.variants())
+    if name not in available:
+        raise ValueError(f"unknown Mitsuba variant {name!r}; available: {', '.join(available)}")
+    if name.startswith("llvm_") and not llvm_status().usable:
+        raise RuntimeError(f"variant {name!r} needs drjit's LLVM backend: {llvm_status().reason}")
+    if name.startswith("cuda_") and not cuda_available():
+        raise RuntimeError(f"variant {name!r} needs a CUDA GPU, and drjit found none")
+    mi.set_variant(name)
+    if name not in _registered:
+        from .plugins import register_all
+        register_all()
+        _registered.add(name)
+    return name
