@@ -1,0 +1,11 @@
+"""Sub-commands of the ``phongvsphys`` CLI; each module has ``register(app)``.
+
+To add a command: write ``phongvsphys/commands/NAME.py`` with ``register(app)`` and add
+its module to the tuple below (one line each).
+"""
+
+from . import report
+
+COMMAND_MODULES = (
+    report,
+)
