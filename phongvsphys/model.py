@@ -212,3 +212,83 @@ def reflect_about(direction, axis):
 def half_vector_jacobian(cos_view_half):
     """``d omega_h / d omega_o = 1 / (4 |V.H|)``: converts a half-vector pdf to one over L."""
     return dr.rcp(4.0 * dr.maximum(dr.abs(cos_view_half), 1e-30))
+
+
+# --------------------------------------------------------------------------------------
+# Directional albedo of the specular lobe (appended for the evaluator and BRDF analysis)
+# --------------------------------------------------------------------------------------
+
+def specular_albedo(lobe, cos_theta_view, exponent, normalized=True, resolution=64):
+    """Directional albedo of the specular lobe per unit ``k_s``: ``int f_s(V, L) (N.L)+ dL``.
+
+    The integral runs over the upper hemisphere of directions L; ``f_s`` is
+    :func:`specular_brdf` (zero unless both cosines are positive), so the result is what a
+    white, unoccluded constant environment of radiance 1 reflects through the specular
+    lobe towards V. With ``normalized=True`` it is exactly 1 at normal incidence for both
+    lobes (that is what the normalisations are designed for) and falls below 1 elsewhere,
+    as the lobe loses energy under the horizon.
+
+    Parameter ``lobe``: ``"phong"`` or ``"blinn"``. Parameter ``cos_theta_view``: ``N.V``, a
+    Dr.Jit Float of width K (or a Python float); values <= 0 give 0 (one-sided, as the
+    ``phong`` BSDF). Parameter ``exponent``: n >= 0, width 1 or K. Parameter ``normalized``:
+    as for :func:`specular_brdf`. Parameter ``resolution``: the quadrature uses
+    ``resolution^2`` stratified points (cell centres) per view direction.
+
+    Quadrature: the lobe's own importance sampling (Lafortune & Willems 1994), the same
+    warp as the ``phong`` BSDF's: ``cos a = u1^(1/(n+1))``, ``phi = 2 pi u2`` around R for the mirror lobe, and
+    around N for the half vector H of the Blinn lobe (``L = reflect(V about H)``, pdf times
+    the Jacobian ``1/(4 V.H)``). The estimator ``f_s (N.L) / pdf`` is then nearly constant
+    (``(n+2)/(n+1) (N.L)`` for the normalised mirror lobe); ``u1 = s^2`` with ``s`` and ``u2``
+    at the centres of a ``resolution^2`` grid (weight ``2 s``) makes it smooth at ``u1 = 0``
+    too. Measured against 1024^2 points, the default 64^2 give an absolute error below 1e-4
+    for n >= 5 and up to 1.6e-3 for n < 5 (wide lobes, cut off by the horizon: there the
+    integrand jumps). All K x resolution^2 terms are one vectorised Dr.Jit
+    expression, summed per view direction with ``dr.block_sum``. Returns a Float of width K.
+    """
+    import mitsuba as mi
+
+    if lobe not in LOBES:
+        raise ValueError(f"lobe must be one of {LOBES}, got {lobe!r}")
+    resolution = int(resolution)
+    if resolution < 1:
+        raise ValueError(f"resolution must be >= 1, got {resolution}")
+    cos_view = mi.Float(cos_theta_view)
+    exponent = mi.Float(exponent)
+    views = dr.width(cos_view)
+    per_view = resolution * resolution
+
+    index = dr.arange(mi.UInt32, views * per_view)
+    view_index = index // per_view
+    cell = index - view_index * per_view
+    row = cell // resolution
+    # u = s^2 with s at cell centres: the estimator behaves like u^(1/(n+1)) near u = 0,
+    # whose infinite slope would make the midpoint rule first order; in s it is smooth.
+    s = (mi.Float(cell - row * resolution) + 0.5) / resolution
+    sample = mi.Point2f(dr.square(s), (mi.Float(row) + 0.5) / resolution)
+    cos_v = dr.gather(mi.Float, cos_view, view_index)
+    if dr.width(exponent) > 1:
+        exponent = dr.gather(mi.Float, exponent, view_index)
+
+    normal = mi.Vector3f(0.0, 0.0, 1.0)
+    view = mi.Vector3f(dr.safe_sqrt(1.0 - dr.square(cos_v)), 0.0, cos_v)
+    local, pdf = sample_cosine_power(sample, exponent)
+    if lobe == "phong":
+        light = mi.Frame3f(reflect(view, normal)).to_world(local)
+    else:
+        light = reflect_about(view, local)
+        pdf = pdf * half_vector_jacobian(dr.dot(view, local))
+    cos_l = light.z
+    value = specular_brdf(lobe, lobe_cosine(lobe, normal, light, view), exponent, normalized) * cos_l
+    valid = (cos_v > 0.0) & (cos_l > 0.0) & (pdf > 0.0)
+    estimate = dr.select(valid, 2.0 * s * value / dr.select(valid, pdf, 1.0), 0.0)  # 2s = du/ds
+    return dr.block_sum(estimate, per_view) / per_view
+
+
+def opengl_power(base, exponent):
+    """OpenGL's ``(x (.) 1)^e`` as the fixed-function lighting equation uses it: ``(max(x, 0))^e``
+    with the spec's rule ``0^0 = 1`` (OpenGL 2.1 spec, section 2.1.1).
+
+    It differs from :func:`clamped_power` only at ``exponent == 0`` where ``x <= 0``: there
+    this gives 1 (GL's shininess-0 highlight covers the whole lit side), that gives 0.
+    """
+    return dr.select(exponent == 0.0, 1.0, clamped_power(base, exponent))

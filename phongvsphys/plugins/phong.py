@@ -68,13 +68,14 @@ def make_phong_bsdf_class():
             mi.BSDF.__init__(self, props)
             for key in props.keys():
                 if key not in PARAMETERS:
-                    raise ValueError(f"phong: unknown parameter '{key}' (known: {', '.join(PARAMETERS)})")
+                    raise ValueError(f"phong: unknown parameter '{key}' = {props[key]!r} "
+                                     f"(known: {', '.join(PARAMETERS)})")
 
             self.m_diffuse = props.get_texture("diffuse_reflectance", 0.5)
             self.m_specular = props.get_texture("specular_reflectance", 0.2)
             self.m_exponent = props.get_texture("exponent", 30.0)
             self.m_ambient = (props.get_texture("ambient_reflectance")
-                              if props.has_property("ambient_reflectance") else self.m_diffuse)
+                              if "ambient_reflectance" in props else self.m_diffuse)
 
             self.m_lobe = str(props.get("lobe", "phong"))
             if self.m_lobe not in model.LOBES:
@@ -102,7 +103,8 @@ def make_phong_bsdf_class():
 
             # Mitsuba 0.6: if max(k_d + k_s) > 1, warn once and scale both down to 0.99.
             scale = 1.0
-            if self.m_ensure_energy and kd_max + ks_max > 1.0:
+            # (The 1e-6 keeps k_d + k_s = 1, rounded up in float32, from counting as a violation.)
+            if self.m_ensure_energy and kd_max + ks_max > 1.0 + 1e-6:
                 scale = 0.99 / (kd_max + ks_max)
                 if not self.m_warned:
                     mi.Log(mi.LogLevel.Warn,

@@ -1,0 +1,441 @@
+"""The `phong` BSDF plugin: sampling (chi2), consistency, reciprocity, energy, renders, gradients."""
+
+import math
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+import pytest
+
+from mitsuba.chi2 import BSDFAdapter, ChiSquareTest, SphericalDomain
+
+from phongvsphys import model
+
+
+def phong(**params):
+    return mi.load_dict({"type": "phong", **params})
+
+
+def local_dir(theta_deg, phi_deg=0.0):
+    t, p = math.radians(theta_deg), math.radians(phi_deg)
+    return [math.sin(t) * math.cos(p), math.sin(t) * math.sin(p), math.cos(t)]
+
+
+def interaction(wi):
+    """A surface interaction of width ``dr.width(wi)`` in the local frame (N = +z)."""
+    si = dr.zeros(mi.SurfaceInteraction3f, dr.width(wi))
+    si.wi = wi
+    si.sh_frame = mi.Frame3f(mi.Vector3f(0, 0, 1))
+    return si
+
+
+def random_directions(n, seed, lower=False):
+    """``n`` uniform directions on the sphere (or the upper hemisphere)."""
+    rng = mi.PCG32(size=n, initstate=seed)
+    u = mi.Point2f(rng.next_float32(), rng.next_float32())
+    return mi.warp.square_to_uniform_sphere(u) if lower else mi.warp.square_to_uniform_hemisphere(u)
+
+
+# --------------------------------------------------------------------------------------
+# chi2: sample() is distributed as pdf() says
+# --------------------------------------------------------------------------------------
+
+class EquatorialSphericalDomain(SphericalDomain):
+    """Mitsuba's (cos theta, phi) sphere domain with its pole along +y instead of +z.
+
+    In the plane of incidence (y = 0) every reflected lobe then sits on the domain's
+    equator, where cells are square; at the usual pole (+z) a lobe of n = 1000 at normal
+    incidence would fall inside one row of cells and the pdf integration would be coarse.
+    """
+
+    @staticmethod
+    def _swap_yz(v):
+        return mi.Vector3f(v.x, v.z, v.y)
+
+    def map_forward(self, p):
+        return self._swap_yz(super().map_forward(p))
+
+    def map_backward(self, p):
+        return super().map_backward(self._swap_yz(p))
+
+
+CHI2_CASES = [(lobe, n, theta, mix)
+              for lobe in ("phong", "blinn")
+              for n in (1, 10, 100, 1000)
+              for theta in (0, 45, 80)
+              for mix in ("specular", "mixed")]
+
+
+@pytest.mark.parametrize("lobe,exponent,theta,mix", CHI2_CASES)
+def test_chi2_sampling_matches_pdf(lobe, exponent, theta, mix):
+    kd = 0.0 if mix == "specular" else 0.5
+    xml = (f'<string name="lobe" value="{lobe}"/><float name="exponent" value="{exponent}"/>'
+           f'<float name="diffuse_reflectance" value="{kd}"/><float name="specular_reflectance" value="0.4"/>')
+    sample_func, pdf_func = BSDFAdapter("phong", xml, wi=local_dir(theta))
+    # Narrow lobes need finer cells and a finer pdf quadrature inside each cell: at n = 1000
+    # the mirror lobe is 1.8 degrees wide, and ires = 8 over-estimates the integral in its peak.
+    res, ires = (101, 8) if exponent < 1000 else (201, 16)
+    chi2 = ChiSquareTest(domain=EquatorialSphericalDomain(), sample_func=sample_func, pdf_func=pdf_func,
+                         sample_dim=3, res=res, ires=ires, sample_count=1_000_000)
+    assert chi2.run(), chi2.messages
+
+
+# --------------------------------------------------------------------------------------
+# eval / pdf / eval_pdf / sample agree
+# --------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("lobe", ["phong", "blinn"])
+def test_eval_pdf_and_sample_weight_agree(lobe):
+    bsdf = phong(lobe=lobe, exponent=25.0, diffuse_reflectance=0.3, specular_reflectance=0.5)
+    ctx = mi.BSDFContext()
+    n = 100_000
+    wi = random_directions(n, seed=3)
+    si = interaction(wi)
+    wo = random_directions(n, seed=4, lower=True)
+    value, pdf = bsdf.eval_pdf(ctx, si, wo)
+    assert dr.allclose(value, bsdf.eval(ctx, si, wo))
+    assert dr.allclose(pdf, bsdf.pdf(ctx, si, wo))
+
+    rng = mi.PCG32(size=n, initstate=5)
+    bs, weight = bsdf.sample(ctx, si, rng.next_float32(), mi.Point2f(rng.next_float32(), rng.next_float32()))
+    valid = bs.pdf > 0
+    assert dr.count(valid) > 0.5 * n
+    ratio = bsdf.eval(ctx, si, bs.wo) / dr.select(valid, bs.pdf, 1.0)
+    assert dr.allclose(dr.select(valid, weight, 0.0), dr.select(valid, ratio, 0.0), rtol=1e-4, atol=1e-6)
+    assert dr.allclose(dr.select(valid, bs.pdf, 0.0), dr.select(valid, bsdf.pdf(ctx, si, bs.wo), 0.0), rtol=1e-4)
+
+
+def test_component_masks_select_lobes():
+    bsdf = phong(exponent=20.0, diffuse_reflectance=0.4, specular_reflectance=0.3)
+    si = interaction(mi.Vector3f(*local_dir(30)))
+    wo = mi.Vector3f(*local_dir(30, 180))  # the mirror direction
+    full = bsdf.eval(mi.BSDFContext(), si, wo)
+    glossy_ctx, diffuse_ctx = mi.BSDFContext(), mi.BSDFContext()
+    glossy_ctx.component, diffuse_ctx.component = 0, 1
+    glossy = bsdf.eval(glossy_ctx, si, wo)
+    diffuse = bsdf.eval(diffuse_ctx, si, wo)
+    cos_o = math.cos(math.radians(30))
+    assert dr.allclose(diffuse, 0.4 / math.pi * cos_o)
+    assert dr.allclose(glossy, 0.3 * 22 / (2 * math.pi) * cos_o)
+    assert dr.allclose(full, glossy + diffuse)
+    assert bsdf.flags() & mi.BSDFFlags.FrontSide
+    assert bsdf.component_count() == 2
+    # Sampling one component only produces that component.
+    rng = mi.PCG32(size=1000, initstate=1)
+    si_n = interaction(mi.Vector3f(*[dr.full(mi.Float, c, 1000) for c in local_dir(30)]))
+    bs, w = bsdf.sample(diffuse_ctx, si_n, rng.next_float32(), mi.Point2f(rng.next_float32(), rng.next_float32()))
+    assert dr.all(bs.sampled_component == 1)
+
+
+def test_matches_modified_phong_formula():
+    """With lobe=phong, normalized: f = k_d/pi + k_s (n+2)/(2 pi) max(0, wo.R(wi))^n (Mitsuba 0.6)."""
+    kd, ks, n_exp = 0.35, 0.45, 17.0
+    bsdf = phong(exponent=n_exp, diffuse_reflectance=kd, specular_reflectance=ks)
+    wi = random_directions(2000, seed=10)
+    wo = random_directions(2000, seed=11)
+    value = bsdf.eval(mi.BSDFContext(), interaction(wi), wo)
+    wi_np, wo_np = np.array(wi).T, np.array(wo).T
+    refl = wi_np * np.array([-1, -1, 1])
+    cos_a = np.maximum((wo_np * refl).sum(1), 0)
+    expected = (kd / np.pi + ks * (n_exp + 2) / (2 * np.pi) * cos_a ** n_exp) * wo_np[:, 2]
+    assert np.allclose(np.array(value)[0], expected, rtol=2e-5, atol=1e-7)
+
+
+# --------------------------------------------------------------------------------------
+# Reciprocity and robustness
+# --------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("lobe", ["phong", "blinn"])
+@pytest.mark.parametrize("normalized", [True, False])
+def test_helmholtz_reciprocity(lobe, normalized):
+    bsdf = phong(lobe=lobe, normalized=normalized, exponent=40.0, diffuse_reflectance=0.2, specular_reflectance=0.7)
+    ctx = mi.BSDFContext()
+    n = 100_000
+    a, b = random_directions(n, seed=21), random_directions(n, seed=22)
+    # eval includes cos(theta_o): divide it out to get the BRDF itself.
+    f_ab = bsdf.eval(ctx, interaction(a), b) / mi.Frame3f.cos_theta(b)
+    f_ba = bsdf.eval(ctx, interaction(b), a) / mi.Frame3f.cos_theta(a)
+    rel = dr.abs(f_ab - f_ba) / dr.maximum(dr.maximum(dr.abs(f_ab), dr.abs(f_ba)), 1e-12)
+    max_rel = dr.max(rel, axis=None)
+    print(f"max reciprocity error ({lobe}, normalized={normalized}): {float(max_rel[0] if dr.is_array_v(max_rel) else max_rel):.3g}")
+    assert dr.all(rel < 1e-5, axis=None)
+
+
+def test_no_nan_or_inf_on_hostile_queries():
+    n = 1_000_000
+    wi = random_directions(n, seed=31, lower=True)
+    wo = random_directions(n, seed=32, lower=True)
+    rng = mi.PCG32(size=n, initstate=33)
+    for exponent in (0.0, 1e5):
+        for lobe in ("phong", "blinn"):
+            for kd, ks in ((0.0, 0.0), (0.5, 0.5), (0.0, 1.0)):
+                bsdf = phong(lobe=lobe, exponent=exponent, diffuse_reflectance=kd, specular_reflectance=ks)
+                ctx = mi.BSDFContext()
+                si = interaction(wi)
+                value, pdf = bsdf.eval_pdf(ctx, si, wo)
+                bs, weight = bsdf.sample(ctx, si, rng.next_float32(), mi.Point2f(rng.next_float32(), rng.next_float32()))
+                for arr in (value, pdf, weight, bs.pdf, bs.wo):
+                    assert dr.all(dr.isfinite(arr), axis=None), (exponent, lobe, kd, ks)
+                assert dr.all(pdf >= 0) and dr.all(value >= 0, axis=None)
+    # Exactly grazing / exactly normal / opposite directions.
+    special = mi.Vector3f([0, 1, 0, 0, 1e-8], [0, 0, 1, 0, 0], [1, 0, 0, -1, 1])
+    bsdf = phong(exponent=1e5)
+    value, pdf = bsdf.eval_pdf(mi.BSDFContext(), interaction(special), mi.Vector3f([0, -1, 0, 0, 0], [0, 0, -1, 0, 0], [1, 0, 0, 1, 1]))
+    assert dr.all(dr.isfinite(value), axis=None) and dr.all(dr.isfinite(pdf))
+
+
+# --------------------------------------------------------------------------------------
+# Energy: directional albedo two independent ways
+# --------------------------------------------------------------------------------------
+
+def albedo_monte_carlo(bsdf, theta_deg, samples=400_000, seed=0):
+    """Directional albedo E[weight] over sample(), for each incidence angle; with its standard error."""
+    thetas = np.asarray(theta_deg, dtype=np.float64)
+    k = len(thetas)
+    wi_np = np.stack([np.sin(np.radians(thetas)), np.zeros(k), np.cos(np.radians(thetas))], 1)
+    idx = dr.arange(mi.UInt32, k * samples) // samples
+    wi = dr.gather(mi.Vector3f, mi.Vector3f(wi_np[:, 0], wi_np[:, 1], wi_np[:, 2]), idx)
+    rng = mi.PCG32(size=k * samples, initstate=seed)
+    _, weight = bsdf.sample(mi.BSDFContext(), interaction(wi), rng.next_float32(),
+                            mi.Point2f(rng.next_float32(), rng.next_float32()))
+    w = np.array(weight, dtype=np.float64)[0].reshape(k, samples)
+    return w.mean(1), w.std(1) / math.sqrt(samples)
+
+
+def albedo_quadrature(bsdf, theta_deg, res=768):
+    """Directional albedo by midpoint quadrature of eval over the hemisphere in (cos theta_o, phi)."""
+    thetas = np.asarray(theta_deg, dtype=np.float64)
+    k = len(thetas)
+    # Uniform in (cos theta, phi): d omega = d(cos theta) d phi; eval already has the cosine.
+    mu = (np.arange(res) + 0.5) / res
+    phi = (np.arange(2 * res) + 0.5) / (2 * res) * 2 * np.pi
+    M, P = np.meshgrid(mu, phi, indexing="ij")
+    s = np.sqrt(1 - M ** 2)
+    wo_np = np.stack([s * np.cos(P), s * np.sin(P), M], -1).reshape(-1, 3)
+    m = wo_np.shape[0]
+    wo = mi.Vector3f(np.tile(wo_np[:, 0], k), np.tile(wo_np[:, 1], k), np.tile(wo_np[:, 2], k))
+    t = np.repeat(np.radians(thetas), m)
+    wi = mi.Vector3f(np.sin(t), np.zeros_like(t), np.cos(t))
+    value = np.array(bsdf.eval(mi.BSDFContext(), interaction(wi), wo))[0].reshape(k, m)
+    d_omega = (1.0 / res) * (2 * np.pi / (2 * res))
+    return value.sum(1) * d_omega
+
+
+ANGLES = np.arange(0, 90, 8).tolist() + [89]
+
+
+@pytest.mark.parametrize("lobe", ["phong", "blinn"])
+@pytest.mark.parametrize("exponent", [1.0, 10.0, 100.0])
+def test_normalised_lobe_conserves_energy(lobe, exponent):
+    bsdf = phong(lobe=lobe, exponent=exponent, diffuse_reflectance=0.0, specular_reflectance=1.0)
+    mc, err = albedo_monte_carlo(bsdf, ANGLES)
+    quad = albedo_quadrature(bsdf, ANGLES)
+    print(f"{lobe} n={exponent}: max albedo MC {mc.max():.4f} quad {quad.max():.4f}")
+    # Two independent estimates agree (MC error plus a small quadrature error for narrow lobes).
+    assert np.all(np.abs(mc - quad) < 5 * err + 2e-3), (mc, quad)
+    assert np.all(mc <= 1.0 + 5 * err)
+    assert np.all(quad <= 1.0 + 2e-3)
+    # At normal incidence the normalisation is exact for the Phong lobe: albedo = k_s (minus
+    # what falls below the horizon, which is nothing at theta = 0 for n >= 1).
+    if lobe == "phong":
+        assert abs(quad[0] - 1.0) < 2e-3
+
+
+def test_normalised_mixture_at_most_one():
+    bsdf = phong(exponent=5.0, diffuse_reflectance=0.6, specular_reflectance=0.4)
+    mc, err = albedo_monte_carlo(bsdf, ANGLES)
+    assert np.all(mc <= 1.0 + 5 * err)
+    assert abs(mc[0] - 1.0) < 5 * err[0] + 1e-3  # k_d + k_s = 1, nothing lost at normal incidence
+
+
+def test_raw_lecture_lobe_is_not_energy_conserving():
+    """The lecture's k_s (V.R)^n used literally as a BRDF: albedo 2 pi k_s/(n+2) at normal incidence."""
+    ks = 1.0
+    low = phong(normalized=False, exponent=1.0, diffuse_reflectance=0.0, specular_reflectance=ks)
+    high = phong(normalized=False, exponent=200.0, diffuse_reflectance=0.0, specular_reflectance=ks)
+    low_mc, low_err = albedo_monte_carlo(low, ANGLES)
+    high_quad = albedo_quadrature(high, ANGLES, res=1024)
+    print(f"raw lobe n=1: albedo {low_mc.max():.3f} (max);  n=200: albedo {high_quad.max():.4f} (max)")
+    # Gains energy for low n: 2 pi / 3 = 2.09 at normal incidence.
+    assert low_mc[0] == pytest.approx(2 * math.pi / 3, abs=5 * low_err[0] + 1e-3)
+    assert low_mc.max() > 1.5
+    # Loses it for high n: 2 pi / 202 = 0.031.
+    assert high_quad[0] == pytest.approx(2 * math.pi / 202, rel=2e-2)
+    assert high_quad.max() < 0.05
+
+
+def test_energy_conservation_scales_parameters():
+    bsdf = phong(diffuse_reflectance=0.8, specular_reflectance=0.6, exponent=10.0)
+    wi = mi.Vector3f(0, 0, 1)
+    value = bsdf.eval(mi.BSDFContext(), interaction(wi), mi.Vector3f(0.6, 0, 0.8))
+    scale = 0.99 / 1.4
+    expected = scale * (0.8 / math.pi + 0.6 * 12 / (2 * math.pi) * 0.8 ** 10) * 0.8
+    assert dr.allclose(value, expected, rtol=1e-5)
+    unscaled = phong(diffuse_reflectance=0.8, specular_reflectance=0.6, exponent=10.0,
+                     ensure_energy_conservation=False)
+    value = unscaled.eval(mi.BSDFContext(), interaction(wi), mi.Vector3f(0.6, 0, 0.8))
+    assert dr.allclose(value, expected / scale, rtol=1e-5)
+
+
+# --------------------------------------------------------------------------------------
+# Renders: white furnace, equivalence with `diffuse`
+# --------------------------------------------------------------------------------------
+
+def sphere_scene(bsdf, emitter, spp=64, res=32, integrator="path"):
+    return mi.load_dict({
+        "type": "scene",
+        "integrator": {"type": integrator, "max_depth": 64} if integrator == "path" else {"type": integrator},
+        "sensor": {"type": "perspective", "fov": 30,
+                   "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 5], target=[0, 0, 0], up=[0, 1, 0]),
+                   "film": {"type": "hdrfilm", "width": res, "height": res, "rfilter": {"type": "box"}},
+                   "sampler": {"type": "independent", "sample_count": spp}},
+        "sphere": {"type": "sphere", "bsdf": bsdf},
+        "light": emitter,
+    })
+
+
+def test_white_furnace():
+    scene = sphere_scene({"type": "phong", "diffuse_reflectance": 1.0, "specular_reflectance": 0.0},
+                         {"type": "constant", "radiance": 1.0}, spp=256)
+    img = np.array(mi.render(scene, seed=1))
+    # Every pixel, sphere or background, is 1 up to Monte Carlo noise of the (diffuse) path.
+    assert abs(img.mean() - 1.0) < 5e-3
+    assert np.abs(img - 1.0).max() < 0.15
+    assert np.all(np.isfinite(img))
+
+
+def _render_pair(bsdf_a, bsdf_b, spp=256):
+    emitter = {"type": "point", "position": [2, 2, 4], "intensity": 60.0}
+    a = np.array(mi.render(sphere_scene(bsdf_a, emitter, spp=spp, integrator="direct"), seed=2))
+    b = np.array(mi.render(sphere_scene(bsdf_b, emitter, spp=spp, integrator="direct"), seed=2))
+    return a, b
+
+
+def test_equivalent_to_diffuse_without_specular():
+    a, b = _render_pair({"type": "phong", "diffuse_reflectance": {"type": "rgb", "value": [0.7, 0.4, 0.2]},
+                         "specular_reflectance": 0.0},
+                        {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.7, 0.4, 0.2]}})
+    assert a.mean() > 0.05
+    assert np.abs(a - b).mean() < 1e-3 * max(b.mean(), 1e-3) + 1e-4
+    assert np.abs(a - b).max() < 0.02 * b.max()
+
+
+def test_blinn_exponent_zero_is_lambertian():
+    """(n+2)(n+4)/(8 pi (2^(-n/2)+n)) = 1/pi at n = 0: k_s (N.H)^0 normalised is k_s/pi."""
+    assert model.blinn_normalization(0.0) == pytest.approx(1 / math.pi)
+    a, b = _render_pair({"type": "phong", "lobe": "blinn", "exponent": 0.0,
+                         "diffuse_reflectance": 0.0, "specular_reflectance": 0.6},
+                        {"type": "diffuse", "reflectance": 0.6})
+    assert a.mean() > 0.05
+    assert np.abs(a - b).max() < 1e-4 + 1e-5 * b.max()
+
+
+# --------------------------------------------------------------------------------------
+# Parameters: loading, XML, traverse, update, gradients
+# --------------------------------------------------------------------------------------
+
+def test_loads_from_xml_with_textures():
+    bsdf = mi.load_string("""
+        <bsdf version="3.0.0" type="phong">
+            <rgb name="diffuse_reflectance" value="0.2, 0.3, 0.4"/>
+            <texture type="checkerboard" name="specular_reflectance">
+                <rgb name="color0" value="0.1"/><rgb name="color1" value="0.3"/>
+            </texture>
+            <float name="exponent" value="12"/>
+            <string name="lobe" value="blinn"/>
+        </bsdf>""")
+    params = mi.traverse(bsdf)
+    assert "diffuse_reflectance.value" in params
+    assert "exponent.value" in params
+    assert any(k.startswith("specular_reflectance.") for k in params.keys())
+
+
+@pytest.mark.parametrize("bad,needle", [
+    ({"exponent": -1.0}, "exponent"),
+    ({"exponent": float("nan")}, "exponent"),
+    ({"lobe": "cook-torrance"}, "lobe"),
+    ({"diffuse_reflectance": float("nan")}, "diffuse_reflectance"),
+    ({"specular_reflectance": -0.5}, "specular_reflectance"),
+    ({"shininess": 3.0}, "shininess"),
+])
+def test_bad_parameters_fail_at_load(bad, needle):
+    with pytest.raises(Exception) as info:
+        phong(**bad)
+    message = str(info.value)
+    assert needle in message
+    value = next(iter(bad.values()))
+    if isinstance(value, (int, float)) and not math.isnan(value):
+        assert str(value) in message
+
+
+def test_params_update_changes_rendering():
+    scene = sphere_scene({"type": "phong", "diffuse_reflectance": 0.5, "specular_reflectance": 0.0},
+                         {"type": "point", "position": [2, 2, 4], "intensity": 20.0}, spp=16, integrator="direct")
+    before = np.array(mi.render(scene, seed=0)).mean()
+    params = mi.traverse(scene)
+    params["sphere.bsdf.diffuse_reflectance.value"] = 0.25
+    params.update()
+    after = np.array(mi.render(scene, seed=0)).mean()
+    assert after == pytest.approx(before / 2, rel=1e-3)
+
+
+@pytest.mark.parametrize("key,value,eps", [
+    ("diffuse_reflectance.value", 0.4, 0.02),
+    ("specular_reflectance.value", 0.3, 0.02),
+    ("exponent.value", 20.0, 1.0),
+])
+def test_gradient_matches_finite_differences(key, value, eps):
+    bsdf = {"type": "phong", "diffuse_reflectance": 0.4, "specular_reflectance": 0.3, "exponent": 20.0}
+    scene = mi.load_dict({
+        "type": "scene",
+        "integrator": {"type": "prb", "max_depth": 2},
+        "sensor": {"type": "perspective", "fov": 30,
+                   "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 5], target=[0, 0, 0], up=[0, 1, 0]),
+                   "film": {"type": "hdrfilm", "width": 32, "height": 32, "rfilter": {"type": "box"}},
+                   "sampler": {"type": "independent", "sample_count": 16}},
+        "sphere": {"type": "sphere", "bsdf": bsdf},
+        "light": {"type": "point", "position": [1, 1, 4], "intensity": 20.0},
+    })
+    params = mi.traverse(scene)
+    full_key = f"sphere.bsdf.{key}"
+
+    def mean_image(v):
+        params[full_key] = v
+        params.update()
+        return float(np.array(mi.render(scene, params, seed=7)).mean())
+
+    fd = (mean_image(value + eps) - mean_image(value - eps)) / (2 * eps)
+    params[full_key] = mi.Float(value)
+    dr.enable_grad(params[full_key])
+    params.update()
+    # Mitsuba computes the gradient with the samples of `seed_grad` (decorrelated from the
+    # primal's): the finite differences above used that seed, so both see the same estimate.
+    img = mi.render(scene, params, seed=3, seed_grad=7)
+    dr.backward(dr.mean(img, axis=None))
+    grad = float(np.array(dr.grad(params[full_key])).sum())
+    print(f"{key}: AD {grad:.6g}  FD {fd:.6g}")
+    # The image must really depend on the parameter (relative sensitivity above 0.1%).
+    assert abs(fd) * value > 1e-3 * mean_image(value)
+    assert grad == pytest.approx(fd, rel=0.05)
+
+
+# --------------------------------------------------------------------------------------
+# Other variants
+# --------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("variant", ["scalar_rgb", "llvm_ad_mono", "llvm_ad_spectral"])
+def test_other_variants_render(variant):
+    import phongvsphys
+    phongvsphys.set_variant(variant)
+    scene = sphere_scene({"type": "phong", "diffuse_reflectance": 0.5, "specular_reflectance": 0.3, "exponent": 20.0},
+                         {"type": "point", "position": [2, 2, 4], "intensity": 20.0},
+                         spp=4 if variant.startswith("scalar") else 16, res=8 if variant.startswith("scalar") else 24,
+                         integrator="direct")
+    img = np.array(mi.render(scene, seed=0))
+    assert np.all(np.isfinite(img)) and img.mean() > 0.01
+    bsdf = mi.load_dict({"type": "phong", "exponent": 10.0})
+    si = mi.SurfaceInteraction3f()
+    si.wi = mi.Vector3f(0, 0, 1)
+    si.wavelengths = mi.Spectrum(550.0) if variant.endswith("spectral") else si.wavelengths
+    value = np.array(bsdf.eval(mi.BSDFContext(), si, mi.Vector3f(0, 0, 1))).ravel()
+    assert value[0] == pytest.approx(0.5 / math.pi + 0.2 * 12 / (2 * math.pi), rel=1e-5)
