@@ -16,6 +16,13 @@ from .commands import COMMAND_MODULES
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Where, and by how much, the empirical Phong model diverges from physically based rendering.")
 
+
+
+@app.callback()
+def _main_options() -> None:
+    """Where, and by how much, the empirical Phong model diverges from physically based rendering."""
+
+
 for _module in COMMAND_MODULES:
     _module.register(app)
 

@@ -120,3 +120,45 @@ def phong_equivalent(bsdf, lobe: str = "blinn", shape_name: str = "") -> PhongEq
                                float(phong_exponent_from_alpha(alpha, lobe)), lobe)
     raise ValueError(f"no Phong equivalent for BSDF '{bsdf.id() or cls}' of type {cls}{where}; "
                      f"supported: phong, diffuse, roughconductor, roughplastic")
+
+
+def alpha_from_phong_exponent(exponent, lobe="blinn"):
+    """Inverse of :func:`phong_exponent_from_alpha`: Beckmann ``alpha = sqrt(2/(n_blinn + 2))``."""
+    n = np.asarray(exponent, dtype=np.float64)
+    n_blinn = n if lobe == "blinn" else 4.0 * n
+    return np.sqrt(2.0 / (n_blinn + 2.0))
+
+
+def dielectric_eta_from_f0(f0):
+    """The relative IOR whose normal-incidence reflectance is ``f0``: ``(1 + sqrt F0)/(1 - sqrt F0)``."""
+    s = np.sqrt(np.clip(np.asarray(f0, dtype=np.float64), 0.0, 0.81))
+    return (1.0 + s) / (1.0 - s)
+
+
+def physical_equivalent(phong: PhongEquivalent) -> dict:
+    """A physically based Mitsuba BSDF (as a ``load_dict`` dictionary) standing in for ``phong``.
+
+    The inverse of :func:`phong_equivalent`, for moving a legacy Phong material to a
+    physically based one:
+
+    - no specular part: ``diffuse`` with ``reflectance = k_d``;
+    - no diffuse part: ``roughconductor`` (Beckmann, ``alpha`` from the exponent) with the
+      default ideal conductor (Fresnel 1) tinted by ``specular_reflectance = k_s``;
+    - both: ``roughplastic`` with ``diffuse_reflectance = k_d`` and the interior IOR whose
+      Fresnel reflectance at normal incidence equals the mean of ``k_s`` (clamped to 0.81,
+      IOR 19), its colour (if any) in ``specular_reflectance``.
+    """
+    kd = np.asarray(phong.diffuse, dtype=np.float64)
+    ks = np.asarray(phong.specular, dtype=np.float64)
+    alpha = float(alpha_from_phong_exponent(max(phong.exponent, 0.0), phong.lobe))
+    alpha = min(max(alpha, 1e-3), 1.0)
+    rgb = lambda v: {"type": "rgb", "value": [float(x) for x in v]}  # noqa: E731
+    if ks.max() <= 0.0:
+        return {"type": "diffuse", "reflectance": rgb(kd)}
+    if kd.max() <= 0.0:
+        return {"type": "roughconductor", "distribution": "beckmann", "alpha": alpha,
+                "specular_reflectance": rgb(ks)}
+    f0 = float(ks.mean())
+    return {"type": "roughplastic", "distribution": "beckmann", "alpha": alpha,
+            "int_ior": float(dielectric_eta_from_f0(f0)), "ext_ior": 1.0,
+            "diffuse_reflectance": rgb(kd), "specular_reflectance": rgb(ks / f0)}

@@ -4,7 +4,8 @@
      mi.util.write_bitmap('out.exr', mi.render(mi.load_file('scenes/phong_spheres.xml')))" -->
 <scene version="3.0.0">
     <default name="spp" value="64"/>
-    <default name="res" value="160"/>
+    <default name="width" value="160"/>
+    <default name="height" value="160"/>
 
     <integrator type="path">
         <integer name="max_depth" value="4"/>
@@ -19,8 +20,8 @@
             <integer name="sample_count" value="$spp"/>
         </sampler>
         <film type="hdrfilm">
-            <integer name="width" value="$res"/>
-            <integer name="height" value="$res"/>
+            <integer name="width" value="$width"/>
+            <integer name="height" value="$height"/>
             <rfilter type="box"/>
         </film>
     </sensor>

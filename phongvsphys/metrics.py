@@ -1,0 +1,111 @@
+"""Image differences: how far apart two renders of the same scene are, and where.
+
+All inputs are linear-sRGB radiance images as NumPy arrays of shape (H, W, 3). Each
+function returns a per-pixel map and a scalar summary, so the report can show both.
+
+- FLIP: Andersson et al., "FLIP: A Difference Evaluator for Alternating Images", HPG 2020,
+  and its HDR extension (2021), through NVIDIA's ``flip_evaluator`` package.
+- CIEDE2000: Sharma, Wu & Dalal, "The CIEDE2000 color-difference formula", 2005, through
+  colour-science (linear sRGB -> XYZ -> CIE Lab, D65).
+- Relative error: ``|test - ref| / ref`` averaged over the pixels the reference lights.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def _check_pair(reference: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    reference = np.asarray(reference, dtype=np.float32)
+    test = np.asarray(test, dtype=np.float32)
+    if reference.shape != test.shape or reference.ndim != 3 or reference.shape[2] != 3:
+        raise ValueError(f"images must both be (H, W, 3); got {reference.shape} and {test.shape}")
+    if not (np.all(np.isfinite(reference)) and np.all(np.isfinite(test))):
+        raise ValueError("images contain NaN or Inf")
+    return np.maximum(reference, 0.0), np.maximum(test, 0.0)
+
+
+def flip(reference: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, float]:
+    """HDR-FLIP error map (0 = identical .. 1) and its mean, at the default 67 pixels per degree."""
+    import flip_evaluator
+
+    reference, test = _check_pair(reference, test)
+    error_map, mean, _ = flip_evaluator.evaluate(np.ascontiguousarray(reference), np.ascontiguousarray(test),
+                                                 "HDR", applyMagma=False)
+    error_map = np.asarray(error_map, dtype=np.float32)
+    if error_map.ndim == 3:
+        error_map = error_map[..., 0]
+    return error_map, float(mean)
+
+
+def _lab(rgb: np.ndarray, white_luminance: float) -> np.ndarray:
+    import colour
+
+    xyz = colour.RGB_to_XYZ(rgb / white_luminance, "sRGB", apply_cctf_decoding=False)
+    return colour.XYZ_to_Lab(xyz)
+
+
+def ciede2000(reference: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, float]:
+    """CIEDE2000 map and mean, after scaling both images by the reference's white.
+
+    Lab needs a reference white: we take the 99th percentile of the reference's luminance
+    (so a few hot highlight pixels do not set the exposure) and clip nothing, letting
+    brighter-than-white pixels have L* > 100 as colour-science computes it.
+    """
+    import colour
+
+    reference, test = _check_pair(reference, test)
+    luminance = reference @ np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)
+    white = float(np.percentile(luminance, 99.0))
+    white = white if white > 0 else 1.0
+    delta = colour.delta_E(_lab(reference, white), _lab(test, white), method="CIE 2000")
+    delta = np.asarray(delta, dtype=np.float32)
+    return delta, float(delta.mean())
+
+
+def relative_error(reference: np.ndarray, test: np.ndarray, threshold: float = 1e-3) -> tuple[np.ndarray, float]:
+    """Per-pixel ``|test - ref| / ref`` (channel mean) and its mean over lit pixels.
+
+    A pixel is lit when the reference's mean channel exceeds ``threshold`` times the
+    reference's maximum; elsewhere the map is 0. Returns ``nan`` for an all-dark reference.
+    """
+    reference, test = _check_pair(reference, test)
+    ref_mean = reference.mean(axis=2)
+    lit = ref_mean > threshold * max(float(ref_mean.max()), 1e-30)
+    rel = np.zeros_like(ref_mean)
+    rel[lit] = np.abs(test - reference).mean(axis=2)[lit] / ref_mean[lit]
+    return rel, float(rel[lit].mean()) if lit.any() else float("nan")
+
+
+@dataclass
+class Comparison:
+    """All metrics between a reference and a test image, maps included."""
+
+    reference: str
+    test: str
+    flip_map: np.ndarray
+    flip_mean: float
+    de2000_map: np.ndarray
+    de2000_mean: float
+    relative_map: np.ndarray
+    relative_mean: float
+    mean_ratio: float  # mean(test) / mean(reference): brighter (> 1) or darker overall
+
+    def summary(self) -> dict:
+        """The scalar figures, for JSON and tables."""
+        return {"reference": self.reference, "test": self.test, "flip": self.flip_mean,
+                "ciede2000": self.de2000_mean, "relative_error": self.relative_mean,
+                "mean_ratio": self.mean_ratio}
+
+
+def compare(reference: np.ndarray, test: np.ndarray, reference_name: str = "reference",
+            test_name: str = "test") -> Comparison:
+    """Every metric of this module for one pair of images."""
+    flip_map, flip_mean = flip(reference, test)
+    de_map, de_mean = ciede2000(reference, test)
+    rel_map, rel_mean = relative_error(reference, test)
+    ref_sum = float(np.mean(reference))
+    ratio = float(np.mean(test)) / ref_sum if ref_sum > 0 else float("nan")
+    return Comparison(reference_name, test_name, flip_map, flip_mean, de_map, de_mean, rel_map, rel_mean, ratio)

@@ -1,0 +1,145 @@
+"""The report: renders of every scene, the measured differences, figures, one HTML page.
+
+:func:`build_report` runs :func:`phongvsphys.harness.render_scene` on each scene and
+writes, under the output folder::
+
+    index.html              the page (Jinja2, autoescaped)
+    report.json             every figure of the page, machine readable
+    SCENE/RENDERER.exr      linear radiance (mi.Bitmap)
+    SCENE/RENDERER.png      sRGB preview (mi.util.write_bitmap)
+    SCENE/REF__TEST.png     FLIP and CIEDE2000 maps of one comparison (matplotlib)
+
+The folder is written next to the target first and swapped in at the end, so an
+interrupted or failed run leaves the previous report as it was.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import harness
+
+
+def _save_error_figure(path: Path, comparison, cause: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(7.2, 3.2), constrained_layout=True)
+    im0 = axes[0].imshow(comparison.flip_map, cmap="magma", vmin=0.0, vmax=1.0)
+    axes[0].set_title(f"HDR-FLIP (mean {comparison.flip_mean:.3f})", fontsize=9)
+    fig.colorbar(im0, ax=axes[0], shrink=0.85, label="FLIP error [0, 1]")
+    im1 = axes[1].imshow(comparison.de2000_map, cmap="viridis", vmin=0.0,
+                         vmax=max(10.0, float(np.percentile(comparison.de2000_map, 99))))
+    axes[1].set_title(f"CIEDE2000 (mean {comparison.de2000_mean:.2f})", fontsize=9)
+    fig.colorbar(im1, ax=axes[1], shrink=0.85, label="ΔE00")
+    for ax in axes:
+        ax.set_xlabel("x [pixel]")
+        ax.set_ylabel("y [pixel]")
+    fig.suptitle(f"{comparison.test} vs. {comparison.reference}: {cause}", fontsize=9)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _write_images(folder: Path, result) -> list[dict]:
+    import mitsuba as mi
+
+    entries = []
+    for renderer, image in result.images.items():
+        bitmap = mi.Bitmap(np.ascontiguousarray(image, dtype=np.float32), mi.Bitmap.PixelFormat.RGB)
+        bitmap.write(str(folder / f"{renderer}.exr"))
+        mi.util.write_bitmap(str(folder / f"{renderer}.png"), image)
+        entries.append({"renderer": renderer, "exr": f"{result.name}/{renderer}.exr",
+                        "png": f"{result.name}/{renderer}.png"})
+    return entries
+
+
+def _extras(out_dir: Path) -> list[dict]:
+    """Links to other reports already under ``out_dir`` (BRDF analysis, fits)."""
+    found = []
+    for sub, title in (("analyze", "BRDF analysis figures"), ("fit", "Phong fitted to physical materials")):
+        folder = out_dir / sub
+        if folder.is_dir():
+            for name in ("index.html", "fit.md", "table.md", "summary.md"):
+                if (folder / name).is_file():
+                    found.append({"href": f"{sub}/{name}", "title": title})
+                    break
+            else:
+                found.append({"href": f"{sub}/", "title": title})
+    return found
+
+
+def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", spp: int = 64,
+                 width: int | None = 96, height: int | None = 96, hack_spp: int = 4, seed: int = 0,
+                 progress=None) -> dict:
+    """Render and compare ``scenes`` and write the report to ``out_dir`` (see module docstring).
+
+    Parameters: ``scenes``: Mitsuba XML files; ``spp``: Mitsuba samples per pixel;
+    ``width`` / ``height``: film size (overriding the files' defaults; ``None`` keeps them);
+    ``hack_spp``: primary rays per pixel of the hack renders; ``seed``: sample seed;
+    ``progress``: optional callable receiving one line of text per scene.
+    Returns the report's data (what ``report.json`` holds).
+    """
+    from jinja2 import Environment, PackageLoader, select_autoescape
+    import mitsuba as mi
+
+    from . import __version__
+
+    if not scenes:
+        raise ValueError("no scenes to render")
+    for path in scenes:
+        if not os.path.isfile(path):
+            raise FileNotFoundError(f"scene file not found: {path}")
+    for name, value in (("spp", spp), ("hack_spp", hack_spp)):
+        if int(value) < 1:
+            raise ValueError(f"{name} must be >= 1, got {value}")
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise NotADirectoryError(f"report output is not a folder: {out_dir}")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    staging = Path(tempfile.mkdtemp(prefix=".report-", dir=out_dir))
+    try:
+        data = {"version": __version__, "mitsuba_version": mi.__version__, "variant": mi.variant(),
+                "spp": spp, "renderers": harness.RENDERERS, "scenes": []}
+        for path in scenes:
+            result = harness.render_scene(path, width=width, height=height, spp=spp, hack_spp=hack_spp, seed=seed)
+            folder = staging / result.name
+            folder.mkdir()
+            scene_data = {"name": result.name, "path": path, "images": _write_images(folder, result),
+                          "comparisons": [], "flip_by_pair": {}}
+            for comparison, cause in result.comparisons:
+                figure = f"{comparison.reference}__{comparison.test}.png"
+                _save_error_figure(folder / figure, comparison, cause)
+                entry = {**comparison.summary(), "cause": cause, "figure": f"{result.name}/{figure}"}
+                scene_data["comparisons"].append(entry)
+                scene_data["flip_by_pair"][f"{comparison.test} vs {comparison.reference}"] = comparison.flip_mean
+            data["scenes"].append(scene_data)
+            if progress:
+                worst = max(scene_data["comparisons"], key=lambda c: c["flip"], default=None)
+                progress(f"{result.name}: " + (f"largest FLIP {worst['flip']:.3f} ({worst['test']} vs {worst['reference']})"
+                                               if worst else "rendered"))
+        data["seconds"] = time.perf_counter() - start
+        data["comparison_names"] = [f"{t} vs {r}" for r, t, _ in harness.COMPARISONS]
+        env = Environment(loader=PackageLoader("phongvsphys", "templates"), autoescape=select_autoescape(["html", "j2"]))
+        html = env.get_template("report.html.j2").render(**data, extras=_extras(out_dir), float=float)
+        (staging / "index.html").write_text(html, encoding="utf-8")
+        (staging / "report.json").write_text(json.dumps(data, indent=1), encoding="utf-8")
+        # Swap the finished files in; only now is anything the user had replaced.
+        for item in staging.iterdir():
+            target = out_dir / item.name
+            if target.is_dir() and not target.is_symlink():
+                shutil.rmtree(target)
+            elif target.exists():
+                target.unlink()
+            os.replace(item, target)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return data
