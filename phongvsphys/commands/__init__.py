@@ -5,7 +5,9 @@ its module to the tuple below (one line each).
 """
 
 from . import report
+from . import bench
 
 COMMAND_MODULES = (
     report,
+    bench,
 )

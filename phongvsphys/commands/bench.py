@@ -1,0 +1,28 @@
+"""``phongvsphys bench``: the evaluator's speed against NumPy and the memory bound (issue 3, section 5)."""
+
+from __future__ import annotations
+
+import json
+from typing import Optional
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``bench`` command to ``app``."""
+
+    @app.command()
+    def bench(
+        pixels: int = typer.Option(1_000_000, "--pixels", help="Points shaded (default: 1 megapixel)."),
+        lights: int = typer.Option(8, "--lights", help="Point lights."),
+        repeats: int = typer.Option(5, "--repeats", help="Timed Dr.Jit calls after the first (median reported)."),
+        numpy_repeats: int = typer.Option(2, "--numpy-repeats", help="Timed NumPy runs (median reported)."),
+        variant: Optional[str] = typer.Option(None, "--variant", help="Mitsuba variant (default: best available)."),
+        json_output: bool = typer.Option(False, "--json", help="Print the figures as JSON."),
+    ) -> None:
+        """Time shade() (lecture convention) against plain NumPy and a streaming kernel; print the ratios."""
+        from ..bench import format_report, run_benchmark
+
+        figures = run_benchmark(pixels=pixels, lights=lights, repeats=repeats, numpy_repeats=numpy_repeats,
+                                variant=variant)
+        typer.echo(json.dumps(figures, indent=2) if json_output else format_report(figures))
