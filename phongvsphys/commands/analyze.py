@@ -1,0 +1,91 @@
+"""``phongvsphys analyze BSDF [BSDF ...]``: BRDF-level views of Mitsuba BSDFs, overlaid.
+
+Each BSDF argument uses the syntax of :mod:`phongvsphys.bsdf_spec` (an inline form such as
+``roughconductor:distribution=ggx,alpha=0.1,material=Au`` or a path to an XML file).
+Writes, under ``--out`` (default ``reports/analyze``): the figures of
+:func:`phongvsphys.plots.plot_analyses` (PNG + SVG), one ``NN_LABEL.npz`` of arrays per
+BSDF, and ``summary.json`` (albedo and reciprocity figures per BSDF).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+from ..errors import UserError
+
+
+def slug(text: str) -> str:
+    """A file-name-safe version of ``text`` (letters, digits, ``._-``)."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("_")[:80] or "bsdf"
+
+
+def run_analyze(specs: list[str], out: Path, quick: bool = False, samples: int | None = None,
+                seed: int = 0, variant: str | None = None, echo=print) -> dict:
+    """Analyse the BSDFs named by ``specs`` and write figures and data under ``out``.
+
+    Parameters: ``specs`` BSDF arguments; ``out`` output folder; ``quick`` tiny sizes;
+    ``samples`` MC samples per albedo angle (overrides the size preset); ``seed``;
+    ``variant`` Mitsuba variant (default: :func:`phongvsphys.set_variant`'s choice);
+    ``echo`` where progress lines go. Returns the summary dictionary.
+    """
+    import phongvsphys
+    from .. import bsdf_spec
+
+    if not specs:
+        raise UserError("analyze: give at least one BSDF (e.g. 'diffuse:reflectance=0.5')")
+    if samples is not None and samples < 2:
+        raise UserError(f"analyze: '--samples' must be >= 2, got {samples}")
+    parsed = [bsdf_spec.parse_bsdf_spec(s) for s in specs]  # all syntax errors before any work
+    phongvsphys.set_variant(variant)
+    import numpy as np
+
+    from .. import analysis, plots
+
+    sizes = analysis.AnalysisSizes.tiny() if quick else analysis.AnalysisSizes()
+    if samples is not None:
+        sizes.albedo_samples = int(samples)
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    results = []
+    for index, spec in enumerate(parsed):
+        result = analysis.analyze_bsdf(spec.load(), spec.label, sizes, seed)
+        np.savez_compressed(out / f"{index:02d}_{slug(spec.label)}.npz", **analysis.analysis_to_arrays(result))
+        results.append(result)
+    curves = analysis.intensity_curves()
+    figures = plots.plot_analyses(results, curves, out)
+    summary = {"bsdfs": [dict(analysis.analysis_summary(r), spec=s.text) for r, s in zip(results, parsed)],
+               "figures": [str(p) for p in figures], "seconds": time.perf_counter() - started}
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    for r in results:
+        a = r.albedo
+        echo(f"{r.label}: albedo at theta_i = {a.theta_i_deg[0]:g}/{a.theta_i_deg[len(a.theta_i_deg) // 2]:g}/"
+             f"{a.theta_i_deg[-1]:g} deg = " + "/".join(f"{v:.3f}" for v in
+                                                      a.albedo[[0, len(a.theta_i_deg) // 2, -1]].mean(axis=1))
+             + f" (MC s.e. <= {a.stderr.mean(axis=1).max():.1e}), reciprocity max rel. error "
+             f"{r.reciprocity.max_error:.1e}")
+    echo(f"wrote {len(figures)} figure files and {len(results)} data files under {out}")
+    return summary
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``analyze`` command to ``app``."""
+
+    @app.command()
+    def analyze(
+        bsdfs: List[str] = typer.Argument(..., metavar="BSDF...",
+                                          help="BSDFs: inline 'TYPE:KEY=VALUE,...' (e.g. roughconductor:alpha=0.1,"
+                                               "material=Au) or PATH.xml[#ID]."),
+        out: Path = typer.Option(Path("reports/analyze"), "--out", help="Output folder."),
+        quick: bool = typer.Option(False, "--quick", help="Tiny sizes (seconds; for tests and a first look)."),
+        samples: Optional[int] = typer.Option(None, "--samples", help="MC samples per albedo angle."),
+        seed: int = typer.Option(0, "--seed", help="Seed of the Monte Carlo estimates."),
+        variant: Optional[str] = typer.Option(None, "--variant", help="Mitsuba variant (default: best available)."),
+    ) -> None:
+        """Lobes, albedo, reciprocity, image slice, lit sphere of BSDFs, overlaid (figures + data)."""
+        run_analyze(list(bsdfs), out, quick, samples, seed, variant, echo=typer.echo)

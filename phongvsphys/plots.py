@@ -1,0 +1,334 @@
+"""Matplotlib figures of the BRDF analyses and fits (Agg backend; every figure as PNG and SVG).
+
+Each function takes results of :mod:`phongvsphys.analysis` or :mod:`phongvsphys.fitting`,
+overlays several BSDFs where that makes sense, labels its axes with units, and writes
+``STEM.png`` and ``STEM.svg``, returning both paths. Colour curves are drawn for the mean
+of the R, G, B channels (a neutral summary; the arrays keep all three channels).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only, no display (and safe in tests / on servers)
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+#: Dynamic range of the log-scale polar plots, in decades below the largest value.
+LOG_DECADES = 4
+
+
+def save_figure(fig, stem) -> list[Path]:
+    """Write ``fig`` as ``stem.png`` (150 dpi) and ``stem.svg``; close it; return both paths."""
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
+    fig.savefig(paths[0], dpi=150, bbox_inches="tight")
+    fig.savefig(paths[1], bbox_inches="tight")
+    plt.close(fig)
+    return paths
+
+
+def _grey(rgb: np.ndarray) -> np.ndarray:
+    return np.mean(rgb, axis=-1)
+
+
+def _colors(count: int):
+    cmap = plt.get_cmap("tab10")
+    return [cmap(i % 10) for i in range(count)]
+
+
+# --------------------------------------------------------------------------------------
+# Analysis views
+# --------------------------------------------------------------------------------------
+
+def plot_lobes(analyses, stem, log_scale: bool = False, with_cosine: bool = False) -> list[Path]:
+    """Polar plots of the in-plane lobes, one panel per incidence angle, all BSDFs overlaid.
+
+    Parameters: ``analyses`` list of :class:`~phongvsphys.analysis.BSDFAnalysis`; ``stem``
+    output path without suffix; ``log_scale`` radial axis in decades (``LOG_DECADES`` shown);
+    ``with_cosine`` plot ``f cos(theta_o)`` instead of ``f``.
+    """
+    first = analyses[0].lobe
+    n_panels = len(first.theta_i_deg)
+    fig, axes = plt.subplots(1, n_panels, subplot_kw={"projection": "polar"}, figsize=(4.2 * n_panels, 3.8))
+    axes = np.atleast_1d(axes)
+    quantity = "f cos(theta_o) [1/sr]" if with_cosine else "f [1/sr]"
+    for panel, ax in enumerate(axes):
+        values = [_grey((a.lobe.brdf_cos if with_cosine else a.lobe.brdf)[panel]) for a in analyses]
+        top = max(float(np.nanmax(v)) for v in values) or 1.0
+        for a, v, color in zip(analyses, values, _colors(len(analyses))):
+            theta = np.radians(a.lobe.theta_o_deg)
+            if log_scale:
+                r = np.clip(np.log10(np.maximum(v, 1e-30) / top) + LOG_DECADES, 0.0, None)
+            else:
+                r = v
+            ax.plot(theta, r, color=color, label=a.label, linewidth=1.3)
+        theta_i = first.theta_i_deg[panel]
+        ax.plot([-math.radians(theta_i)] * 2, [0, LOG_DECADES if log_scale else top], "k--", linewidth=0.8)
+        ax.set_theta_zero_location("N")
+        ax.set_theta_direction(-1)
+        ax.set_thetamin(-90)
+        ax.set_thetamax(90)
+        if log_scale:
+            ax.set_rlim(0, LOG_DECADES)
+            ticks = np.arange(0, LOG_DECADES + 1)
+            ax.set_rticks(ticks)
+            ax.set_yticklabels([f"{top * 10.0 ** (t - LOG_DECADES):.2g}" for t in ticks], fontsize=7)
+        ax.set_title(f"theta_i = {theta_i:g} deg (dashed: incident)", fontsize=9)
+        ax.set_xlabel("theta_o [deg], + on the mirror side", fontsize=8)
+        ax.set_ylabel(quantity + (" (log)" if log_scale else ""), fontsize=8, labelpad=18)
+    axes[0].legend(loc="upper left", bbox_to_anchor=(0.0, -0.15), fontsize=7)
+    fig.suptitle(f"In-plane lobes: {quantity}, {'log' if log_scale else 'linear'} scale")
+    return save_figure(fig, stem)
+
+
+def plot_albedo(analyses, stem) -> list[Path]:
+    """Directional albedo versus incidence angle: MC with a 2-sigma band, quadrature dashed."""
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    for a, color in zip(analyses, _colors(len(analyses))):
+        alb = a.albedo
+        mean, err = _grey(alb.albedo), _grey(alb.stderr)
+        ax.plot(alb.theta_i_deg, mean, color=color, label=f"{a.label} (MC)")
+        ax.fill_between(alb.theta_i_deg, mean - 2 * err, mean + 2 * err, color=color, alpha=0.25)
+        ax.plot(alb.theta_i_deg, _grey(alb.quadrature), color=color, linestyle="--", linewidth=0.9)
+    ax.axhline(1.0, color="k", linewidth=0.8, linestyle=":")
+    ax.set_xlabel("incidence angle theta_i [deg]")
+    ax.set_ylabel("directional albedo [dimensionless]")
+    ax.set_title("Directional albedo (band: MC +-2 s.e.; dashed: quadrature; >1 creates energy)", fontsize=9)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    return save_figure(fig, stem)
+
+
+def plot_reciprocity(analyses, stem) -> list[Path]:
+    """Relative reciprocity error over the outgoing hemisphere, per BSDF (rows) and theta_i (columns)."""
+    n_i = len(analyses[0].reciprocity.theta_i_deg)
+    fig, axes = plt.subplots(len(analyses), n_i, subplot_kw={"projection": "polar"},
+                             figsize=(3.4 * n_i, 3.2 * len(analyses)), squeeze=False)
+    vmax = max(max(a.reciprocity.max_error for a in analyses), 1e-7)
+    for row, a in enumerate(analyses):
+        rec = a.reciprocity
+        phi = np.radians(np.append(rec.phi_o_deg - 0.5 * (rec.phi_o_deg[1] - rec.phi_o_deg[0]), 360.0))
+        theta = np.append(rec.theta_o_deg - 0.5 * (rec.theta_o_deg[1] - rec.theta_o_deg[0]), 89.0)
+        for col in range(n_i):
+            ax = axes[row, col]
+            mesh = ax.pcolormesh(phi, theta, rec.relative_error[col], vmin=0.0, vmax=vmax, cmap="magma", shading="flat")
+            ax.set_title(f"{a.label}\ntheta_i = {rec.theta_i_deg[col]:g} deg, max {rec.relative_error[col].max():.1e}",
+                         fontsize=7)
+            ax.set_xlabel("phi_o [deg]", fontsize=7)
+            ax.set_ylabel("theta_o [deg]", fontsize=7, labelpad=14)
+            ax.tick_params(labelsize=6)
+        fig.colorbar(mesh, ax=axes[row, -1], label="|f(wi,wo) - f(wo,wi)| / mean [relative]", shrink=0.8)
+    fig.suptitle("Reciprocity error")
+    return save_figure(fig, stem)
+
+
+def plot_slices(analyses, stem) -> list[Path]:
+    """BRDF Explorer image slices: log10 f over (theta_h, theta_d), one panel per BSDF."""
+    count = len(analyses)
+    fig, axes = plt.subplots(1, count, figsize=(4.0 * count, 3.6), squeeze=False)
+    for ax, a in zip(axes[0], analyses):
+        sl = a.slice
+        grey = _grey(sl.brdf)
+        img = np.log10(np.maximum(grey, 1e-6))
+        im = ax.imshow(img, origin="lower", aspect="auto", cmap="inferno",
+                       extent=(0.0, 90.0, 0.0, 90.0), vmin=np.nanmax(img) - LOG_DECADES, vmax=np.nanmax(img))
+        ax.set_xlabel("theta_h [deg]")
+        ax.set_ylabel("theta_d [deg]")
+        ax.set_title(f"{a.label}\nphi_d = {sl.phi_d_deg:g} deg", fontsize=8)
+        fig.colorbar(im, ax=ax, label="log10 f [log10 1/sr]")
+    fig.suptitle("Image slice (theta_h, theta_d)")
+    return save_figure(fig, stem)
+
+
+def _tonemap(radiance: np.ndarray, exposure: float) -> np.ndarray:
+    """Linear radiance to displayable sRGB-ish values (scale, clip, gamma 2.2); NaN -> white."""
+    img = np.clip(np.nan_to_num(radiance * exposure, nan=1.0), 0.0, 1.0)
+    return img ** (1.0 / 2.2)
+
+
+def plot_spheres(analyses, stem) -> list[Path]:
+    """Lit spheres: columns directional light and constant environment, one row per BSDF.
+
+    Each image is exposed so that its 99th-percentile radiance maps to white.
+    """
+    fig, axes = plt.subplots(len(analyses), 2, figsize=(6.4, 3.2 * len(analyses)), squeeze=False)
+    for row, a in enumerate(analyses):
+        for col, (image, what) in enumerate(((a.sphere.directional, "directional light, E = 1"),
+                                             (a.sphere.environment, "constant environment, L = 1"))):
+            ax = axes[row, col]
+            finite = image[np.isfinite(image)]
+            level = float(np.percentile(finite, 99)) if finite.size else 1.0
+            ax.imshow(_tonemap(image, 1.0 / max(level, 1e-6)), extent=(-1, 1, -1, 1))
+            ax.set_title(f"{a.label}\n{what} (white = {level:.3g} W/(m^2 sr))", fontsize=7)
+            ax.set_xlabel("x [sphere radii]", fontsize=7)
+            ax.set_ylabel("y [sphere radii]", fontsize=7)
+            ax.tick_params(labelsize=6)
+    fig.suptitle(f"Lit sphere (light towards {tuple(round(c, 2) for c in analyses[0].sphere.light_dir)})", fontsize=9)
+    return save_figure(fig, stem)
+
+
+def plot_intensity_curves(curves, stem) -> list[Path]:
+    """The lecture's intensity plots: ``(cos phi)^n`` and its normalised form against phi."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.0))
+    for n, raw, norm, color in zip(curves.exponents, curves.raw, curves.normalized, _colors(len(curves.exponents))):
+        axes[0].plot(curves.angle_deg, raw, color=color, label=f"n = {n:g}")
+        axes[1].semilogy(curves.angle_deg, np.maximum(norm, 1e-6), color=color, label=f"n = {n:g}")
+    axes[0].set_ylabel("(cos phi)^n [dimensionless, k_s = 1]")
+    axes[0].set_title("Lecture: specular term k_s (V.R)^n")
+    axes[1].set_ylabel("(n+2)/(2 pi) (cos phi)^n [1/sr]")
+    axes[1].set_ylim(1e-3, None)
+    axes[1].set_title("Energy-normalised lobe (Lafortune & Willems 1994)")
+    for ax in axes:
+        ax.set_xlabel("angle phi between V and R [deg]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    return save_figure(fig, stem)
+
+
+def plot_analyses(analyses, curves, out_dir) -> list[Path]:
+    """Every analysis figure for ``analyses`` (overlaid) and the lecture's ``curves`` under ``out_dir``."""
+    out = Path(out_dir)
+    paths: list[Path] = []
+    for log_scale in (False, True):
+        for with_cosine in (False, True):
+            name = f"lobes_{'log' if log_scale else 'linear'}{'_cos' if with_cosine else ''}"
+            paths += plot_lobes(analyses, out / name, log_scale, with_cosine)
+    paths += plot_albedo(analyses, out / "albedo")
+    paths += plot_reciprocity(analyses, out / "reciprocity")
+    paths += plot_slices(analyses, out / "image_slice")
+    paths += plot_spheres(analyses, out / "lit_sphere")
+    paths += plot_intensity_curves(curves, out / "intensity_curves")
+    return paths
+
+
+# --------------------------------------------------------------------------------------
+# Fits
+# --------------------------------------------------------------------------------------
+
+def plot_fit_lobes(target_lobe, fit_lobes, stem, title: str = "") -> list[Path]:
+    """In-plane lobes of a target and of Phong fits/mappings (``fit_lobes``: {label: InPlaneLobe}), log scale."""
+    n_panels = len(target_lobe.theta_i_deg)
+    fig, axes = plt.subplots(1, n_panels, figsize=(4.0 * n_panels, 3.4), squeeze=False)
+    for panel, ax in enumerate(axes[0]):
+        ax.semilogy(target_lobe.theta_o_deg, np.maximum(_grey(target_lobe.brdf_cos[panel]), 1e-6), "k",
+                    linewidth=2.0, label="target")
+        for (label, lobe), color in zip(fit_lobes.items(), _colors(len(fit_lobes))):
+            ax.semilogy(lobe.theta_o_deg, np.maximum(_grey(lobe.brdf_cos[panel]), 1e-6), color=color,
+                        linewidth=1.1, label=label)
+        top = float(np.max(_grey(target_lobe.brdf_cos[panel])))
+        ax.set_ylim(max(top * 10.0 ** -LOG_DECADES, 1e-6), top * 3.0)
+        ax.set_xlabel("theta_o [deg], + on the mirror side")
+        ax.set_ylabel("f cos(theta_o) [1/sr]")
+        ax.set_title(f"theta_i = {target_lobe.theta_i_deg[panel]:g} deg", fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(title, fontsize=9)
+    return save_figure(fig, stem)
+
+
+def plot_residual_maps(residuals, stem) -> list[Path]:
+    """Where the fit residual concentrates: its share per (theta_h, theta_d) bin, one panel per fit.
+
+    ``residuals``: list of (label, :class:`~phongvsphys.fitting.ResidualMap`).
+    """
+    count = len(residuals)
+    cols = min(count, 4)
+    rows = int(math.ceil(count / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.8 * cols, 3.3 * rows), squeeze=False)
+    for ax in axes.ravel()[count:]:
+        ax.axis("off")
+    for ax, (label, res) in zip(axes.ravel(), residuals):
+        share = 100.0 * res.share
+        im = ax.imshow(share, origin="lower", aspect="auto", cmap="viridis",
+                       extent=(res.theta_h_edges[0], res.theta_h_edges[-1], res.theta_d_edges[0], res.theta_d_edges[-1]))
+        ax.set_xlabel("theta_h [deg]", fontsize=7)
+        ax.set_ylabel("theta_d [deg]", fontsize=7)
+        ax.set_title(label, fontsize=7)
+        ax.tick_params(labelsize=6)
+        fig.colorbar(im, ax=ax, label="share of squared residual [%]")
+    fig.suptitle("Where the cosine-weighted squared residual of the fit lies")
+    return save_figure(fig, stem)
+
+
+def plot_exponent_vs_alpha(rows, stem) -> list[Path]:
+    """Fitted exponents against alpha, with the analytic mapping, per lobe and distribution.
+
+    ``rows``: fit-table rows (dicts with ``distribution``, ``alpha``, ``lobe``,
+    ``fitted_exponent``, ``analytic_exponent``) of the ``roughconductor`` targets.
+    """
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    for ax, lobe in zip(axes, ("blinn", "phong")):
+        for dist, color in zip(("beckmann", "ggx"), _colors(2)):
+            sel = sorted((r for r in rows if r["lobe"] == lobe and r.get("distribution") == dist
+                          and r.get("material") == "none"), key=lambda r: r["alpha"])
+            if not sel:
+                continue
+            alpha = np.array([r["alpha"] for r in sel])
+            ax.loglog(alpha, [r["fitted_exponent"] for r in sel], "o-", color=color, label=f"fit, {dist}")
+        alpha = np.geomspace(0.04, 0.6, 50)
+        analytic = 2.0 / alpha ** 2 - 2.0
+        ax.loglog(alpha, analytic if lobe == "blinn" else analytic / 4.0, "k--",
+                  label="2/alpha^2 - 2" if lobe == "blinn" else "(2/alpha^2 - 2)/4")
+        ax.set_xlabel("microfacet roughness alpha [dimensionless]")
+        ax.set_ylabel("exponent n [dimensionless]")
+        ax.set_title(f"{lobe} lobe", fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    fig.suptitle("Fitted Phong exponent vs roughness (roughconductor, material none)")
+    return save_figure(fig, stem)
+
+
+def plot_error_bars(rows, stem) -> list[Path]:
+    """Relative residual of the fit and of the analytic mapping, per target and lobe (bars)."""
+    labels = sorted({r["target"] for r in rows}, key=lambda t: [r["target"] for r in rows].index(t))
+    fig, axes = plt.subplots(2, 1, figsize=(max(8.0, 0.6 * len(labels)), 7.5), sharex=True)
+    x = np.arange(len(labels))
+    for ax, lobe in zip(axes, ("blinn", "phong")):
+        by_target = {r["target"]: r for r in rows if r["lobe"] == lobe}
+        fit = [100.0 * by_target[t]["fit_relative_error"] if t in by_target else np.nan for t in labels]
+        ana = [100.0 * by_target[t]["analytic_relative_error"] if t in by_target else np.nan for t in labels]
+        ax.bar(x - 0.2, fit, 0.4, label="BRDF-space fit")
+        ax.bar(x + 0.2, ana, 0.4, label="analytic mapping")
+        ax.set_ylabel("relative cosine-weighted L2 error [%]")
+        ax.set_yscale("log")
+        ax.set_title(f"{lobe} lobe", fontsize=9)
+        ax.grid(alpha=0.3, axis="y", which="both")
+        ax.legend(fontsize=7)
+    axes[-1].set_xticks(x)
+    axes[-1].set_xticklabels(labels, rotation=60, ha="right", fontsize=7)
+    axes[-1].set_xlabel("target BSDF")
+    return save_figure(fig, stem)
+
+
+def plot_loss_curves(histories, stem, title: str = "") -> list[Path]:
+    """Loss against iteration for several runs (``histories``: {label: 1-D array})."""
+    fig, ax = plt.subplots(figsize=(6.5, 4.0))
+    for (label, loss), color in zip(histories.items(), _colors(len(histories))):
+        ax.semilogy(np.arange(len(loss)), loss, color=color, label=label, linewidth=1.0)
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("loss [relative squared error]")
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    return save_figure(fig, stem)
+
+
+def plot_image_fit(images, stem, title: str = "") -> list[Path]:
+    """Renders side by side (``images``: {label: (H, W, 3) linear radiance}), shared exposure."""
+    count = len(images)
+    fig, axes = plt.subplots(1, count, figsize=(3.3 * count, 3.4), squeeze=False)
+    first = next(iter(images.values()))
+    level = float(np.percentile(first, 99.5)) or 1.0
+    for ax, (label, img) in zip(axes[0], images.items()):
+        ax.imshow(_tonemap(img, 1.0 / level))
+        ax.set_title(label, fontsize=7)
+        ax.set_xlabel("x [pixels]", fontsize=7)
+        ax.set_ylabel("y [pixels]", fontsize=7)
+        ax.tick_params(labelsize=6)
+    fig.suptitle(title, fontsize=9)
+    return save_figure(fig, stem)
