@@ -6,8 +6,12 @@ its module to the tuple below (one line each).
 
 from . import report
 from . import bench
+from . import analyze
+from . import fit
 
 COMMAND_MODULES = (
     report,
     bench,
+    analyze,
+    fit,
 )
