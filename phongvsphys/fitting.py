@@ -14,7 +14,7 @@ midpoint sum over (theta_v, theta_l, phi_l); it carries the ``sin(theta_v) sin(t
 solid-angle factors of Ngan's formula, and the azimuth of the view direction is fixed at 0
 (the BSDFs compared here are isotropic, so it only contributes a factor 2 pi). The
 optimiser minimises ``E^2 / E(0, ref)^2`` with Dr.Jit's AD through the plugin's ``eval``
-and ``mi.ad.Adam``, ``n`` in log space, ``k >= 0`` by projection, from a few starts.
+and ``mi.ad.Adam``, ``n`` in log space, ``0 <= k <= 1`` by projection, from a few starts.
 
 **Image-space fit.** :func:`image_space_fit` renders one small scene with the target BSDF
 (reference) and with the ``phong`` plugin, and fits the Phong parameters by differentiable
@@ -303,11 +303,12 @@ def _optimise(target_eval, norm_sq: float, grid: FitGrid, start: PhongParams, se
 
 
 def fit_phong(target_bsdf, lobe: str = "blinn", settings: FitSettings | None = None,
-              grid: FitGrid | None = None) -> PhongFit:
+              grid: FitGrid | None = None, starts: list[PhongParams] | None = None) -> PhongFit:
     """Fit the normalised ``phong`` plugin with ``lobe`` to ``target_bsdf`` (see the module docstring).
 
     Parameters: ``target_bsdf`` a loaded ``mi.BSDF``; ``lobe`` ``"blinn"`` or ``"phong"``;
-    ``settings`` (:class:`FitSettings`); ``grid`` (default: from ``settings.grid``).
+    ``settings`` (:class:`FitSettings`); ``grid`` (default: from ``settings.grid``);
+    ``starts`` explicit starting points (default: :func:`initial_guesses`, ``settings.restarts`` of them).
     Deterministic for fixed settings (the grid is fixed, random starts come from ``seed``).
     """
     if lobe not in model.LOBES:
@@ -322,17 +323,21 @@ def fit_phong(target_bsdf, lobe: str = "blinn", settings: FitSettings | None = N
     if not norm_sq > 0.0:
         raise UserError("fit: the target BSDF is zero on the whole fit grid (nothing to fit)")
     best = None
-    starts = []
-    for guess in initial_guesses(target_bsdf, lobe, settings.restarts, settings.seed):
+    records = []
+    if starts is None:
+        starts_used = initial_guesses(target_bsdf, lobe, settings.restarts, settings.seed)
+    else:
+        starts_used = [PhongParams(p.diffuse, p.specular, max(float(p.exponent), 1.0), lobe) for p in starts]
+    for guess in starts_used:
         params, history = _optimise(target_eval, norm_sq, grid, guess, settings)
         # The last recorded loss belongs to the parameters before the last step: re-measure.
         final_sq = float(_squared_error(eval_cosine(load_phong(params), grid.wi, grid.wo), target_eval, grid)[0])
         rel = math.sqrt(max(final_sq, 0.0) / norm_sq)
-        starts.append({"initial": guess.as_dict(), "final_relative_error": rel})
+        records.append({"initial": guess.as_dict(), "final_relative_error": rel})
         if best is None or rel < best[0]:
             best = (rel, params, history, final_sq)
     rel, params, history, final_sq = best
-    return PhongFit(params, math.sqrt(max(final_sq, 0.0)), rel, math.sqrt(norm_sq), history, starts,
+    return PhongFit(params, math.sqrt(max(final_sq, 0.0)), rel, math.sqrt(norm_sq), history, records,
                     time.perf_counter() - started)
 
 
