@@ -28,26 +28,23 @@ for _module in COMMAND_MODULES:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the console script; returns the exit status."""
+    """Entry point of the console script; returns the exit status.
+
+    Typer reports usage errors itself (exit status 2); errors in the user's input that a
+    command raises (``ValueError``, missing files) become one line on stderr, status 2.
+    """
     try:
-        status = app(args=argv, standalone_mode=False)
+        app(args=argv, prog_name="phongvsphys")
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     except (ValueError, FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError) as exc:
-        print(f"phongvsphys: error: {exc}", file=sys.stderr)
+        message = " ".join(str(exc).split())  # one line, whatever the exception held
+        print(f"phongvsphys: error: {message}", file=sys.stderr)
         return 2
-    except SystemExit as exc:  # typer/click usage errors already printed their message
-        return int(exc.code or 0)
     except KeyboardInterrupt:
         print("phongvsphys: interrupted", file=sys.stderr)
         return 130
-    except Exception as exc:  # click's own usage errors in standalone_mode=False
-        import click
-        if isinstance(exc, click.exceptions.ClickException):
-            exc.show()
-            return exc.exit_code
-        if isinstance(exc, click.exceptions.Abort):
-            return 1
-        raise
-    return status if isinstance(status, int) else 0
+    return 0
 
 
 if __name__ == "__main__":

@@ -16,6 +16,9 @@ renderer              what it is
                       counterpart (:func:`phongvsphys.mapping.physical_equivalent`)
 ====================  =====================================================================
 
+A sixth render, ``phong_path_reseeded``, repeats ``phong_path`` with another seed: its
+difference from ``phong_path`` is the Monte Carlo noise floor of every comparison.
+
 :data:`COMPARISONS` lists the pairs and the cause each isolates.
 """
 
@@ -38,12 +41,15 @@ RENDERERS = {
     "phong_direct": "Mitsuba direct illumination, phong BSDF",
     "phong_path": "Mitsuba path tracing, phong BSDF (adds interreflection and occlusion of the environment)",
     "physical_path": "Mitsuba path tracing, phong replaced by a physically based BSDF (Fresnel, microfacets)",
+    "phong_path_reseeded": "phong_path again with another sample seed: the Monte Carlo noise floor",
 }
 
-#: (reference, test, what the difference isolates).
+#: (reference, test, what the difference isolates); the first is the noise floor.
 COMPARISONS = [
+    ("phong_path", "phong_path_reseeded", "Monte Carlo noise alone: differences below this are not significant"),
     ("hack_physical", "hack_lecture", "the lecture's units: an unnormalised lobe and the constant ambient term"),
-    ("phong_direct", "hack_physical", "validation: the same model and light paths (should be Monte Carlo noise)"),
+    ("phong_direct", "hack_physical", "validation: the same model and light paths; Monte Carlo noise, "
+                                      "plus the environment's occlusion, which the hack's ambient term ignores"),
     ("phong_path", "phong_direct", "indirect light: what the ambient term stands in for"),
     ("physical_path", "phong_path", "the reflectance model: Phong lobe vs. microfacet BSDF with Fresnel"),
     ("physical_path", "hack_lecture", "all of it: the lecture's hack against physically based light transport"),
@@ -118,7 +124,8 @@ def physically_based_xml(path: str, **parameters) -> str:
                 for key, value in values.items():
                     text = text.replace(f"${key}", value)
                 el.set(attr, text)
-        loaded = mi.load_string(ET.tostring(standalone, encoding="unicode"))
+        loaded = _load(mi.load_string, ET.tostring(standalone, encoding="unicode"),
+                       f"phong BSDF '{bsdf.get('id', '')}' of {path}")
         try:
             equivalent = phong_equivalent(loaded)
         except KeyError as exc:
@@ -132,6 +139,14 @@ def physically_based_xml(path: str, **parameters) -> str:
         parent.remove(bsdf)
         parent.insert(index, replacement)
     return ET.tostring(root, encoding="unicode")
+
+
+def _load(loader, source, what: str, **params):
+    """Load with Mitsuba, turning its parser errors (RuntimeError) into a ValueError naming ``what``."""
+    try:
+        return loader(source, **params)
+    except RuntimeError as exc:
+        raise ValueError(f"cannot load {what}: {exc}") from None
 
 
 def render_scene(path: str, width: int | None = 96, height: int | None = 96, spp: int = 64,
@@ -156,8 +171,8 @@ def render_scene(path: str, width: int | None = 96, height: int | None = 96, spp
     params = _overrides(path, width, height, spp)
     result = SceneResult(os.path.splitext(os.path.basename(path))[0], path)
     scene = None
-    if any(r in chosen for r in ("hack_lecture", "hack_physical", "phong_direct", "phong_path")):
-        scene = mi.load_file(path, **params)
+    if any(r != "physical_path" for r in chosen):
+        scene = _load(mi.load_file, path, f"scene {path}", **params)
 
     def as_array(image):
         return np.asarray(image, dtype=np.float32)[..., :3]
@@ -174,10 +189,13 @@ def render_scene(path: str, width: int | None = 96, height: int | None = 96, spp
     if "phong_path" in chosen:
         path_integrator = mi.load_dict({"type": "path", "max_depth": 8})
         result.images["phong_path"] = as_array(mi.render(scene, integrator=path_integrator, seed=seed))
+    if "phong_path_reseeded" in chosen:
+        path_integrator = mi.load_dict({"type": "path", "max_depth": 8})
+        result.images["phong_path_reseeded"] = as_array(mi.render(scene, integrator=path_integrator, seed=seed + 1))
     if "physical_path" in chosen:
-        resolver = mi.Thread.thread().file_resolver()
-        resolver.prepend(os.path.dirname(os.path.abspath(path)))
-        physical = mi.load_string(physically_based_xml(path, **params), **params)
+        mi.file_resolver().prepend(os.path.dirname(os.path.abspath(path)))  # relative mesh paths
+        physical = _load(mi.load_string, physically_based_xml(path, **params), f"physically based version of {path}",
+                         **params)
         path_integrator = mi.load_dict({"type": "path", "max_depth": 8})
         result.images["physical_path"] = as_array(mi.render(physical, integrator=path_integrator, seed=seed))
 

@@ -43,7 +43,7 @@ def _save_error_figure(path: Path, comparison, cause: str) -> None:
     for ax in axes:
         ax.set_xlabel("x [pixel]")
         ax.set_ylabel("y [pixel]")
-    fig.suptitle(f"{comparison.test} vs. {comparison.reference}: {cause}", fontsize=9)
+    fig.suptitle(f"{comparison.test} vs. {comparison.reference}", fontsize=10)
     fig.savefig(path, dpi=100)
     plt.close(fig)
 
