@@ -202,7 +202,7 @@ class FitSettings:
     iterations: int = 200
     restarts: int = 3
     learning_rate: float = 0.05
-    final_lr_fraction: float = 0.02
+    final_lr_fraction: float = 0.1
     seed: int = 0
     grid: tuple[int, int, int] = (30, 60, 120)
     max_reflectance: float = 1.0
@@ -266,7 +266,8 @@ def initial_guesses(target_bsdf, lobe: str, count: int, seed: int) -> list[Phong
                PhongParams(base.diffuse, spec, max(base.exponent / 4.0, 1.0), lobe)]
     rng = np.random.default_rng(seed)
     while len(guesses) < count:
-        guesses.append(PhongParams(tuple(rng.uniform(0.0, 0.6, 3)), tuple(rng.uniform(0.05, 1.0, 3)),
+        guesses.append(PhongParams(tuple(float(v) for v in rng.uniform(0.0, 0.6, 3)),
+                                   tuple(float(v) for v in rng.uniform(0.05, 1.0, 3)),
                                    float(10.0 ** rng.uniform(0.0, 4.0)), lobe))
     return guesses[:count]
 
