@@ -17,3 +17,15 @@ from .backend import default_variant, llvm_status, set_variant  # noqa: E402
 
 __version__ = "0.1.0"
 __all__ = ["set_variant", "default_variant", "llvm_status", "__version__"]
+
+
+def __getattr__(name):
+    """Lazy exports: ``phongvsphys.shade`` and ``phongvsphys.render_hack`` import drjit/mitsuba
+    only when first used, so that importing the package stays cheap and safe."""
+    if name == "shade":
+        from .evaluator import shade
+        return shade
+    if name == "render_hack":
+        from .hack import render_hack
+        return render_hack
+    raise AttributeError(f"module 'phongvsphys' has no attribute {name!r}")

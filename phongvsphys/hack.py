@@ -1,0 +1,429 @@
+"""The lecture's lighting "hack" applied to a Mitsuba scene: :func:`render_hack`.
+
+A Mitsuba scene (an XML file or a loaded ``mi.Scene``) is taken apart into what the
+lecture's model needs, and then shaded by :func:`phongvsphys.evaluator.shade`:
+
+- **G-buffer** (:func:`gbuffer`): the sensor's primary rays, ``spp`` per pixel with pixel
+  jitter from the sensor's own sampler, intersected with ``scene.ray_intersect``. Each ray
+  gives a position, the shading normal, the eye (ray origin) and which shape it hit. The
+  *shading* of the ``spp`` rays of a pixel is averaged (a box pixel filter: each ray counts
+  for the pixel it starts in, as Mitsuba's ``box`` rfilter does), not the G-buffer.
+- **Directly seen emitters**: a ray that hits an area emitter, or misses everything in a
+  scene with an environment emitter, shows that emitter's radiance, evaluated by Mitsuba
+  itself (``si.emitter(scene).eval(si)``), exactly as Mitsuba's integrators do with
+  ``hide_emitters=false``; so an area light's front shows its radiance, its back is black,
+  and the background is the ``constant`` environment's radiance (black without one). This
+  is added in every convention: the lecture's equation is for reflected light only.
+- **Materials** (:func:`materials_from_scene`): each shape's BSDF through the one mapping,
+  :func:`phongvsphys.mapping.phong_equivalent` (``phong`` gives its own parameters;
+  ``diffuse``, ``roughconductor``, ``roughplastic`` their Phong equivalents; anything else,
+  including a ``twosided`` wrapper, is a ``ValueError`` naming the BSDF and the shape). The
+  ambient reflectance is the ``phong`` BSDF's ``ambient_reflectance`` (which itself defaults
+  to its diffuse one) and the diffuse reflectance for other BSDFs.
+- **Lights** (:func:`lights_from_scene`): ``point`` -> :class:`~phongvsphys.lights.PointLight`
+  (``intensity``), ``spot`` -> :class:`~phongvsphys.lights.SpotLight` (``intensity``,
+  ``cutoff_angle``, ``beam_width``: Mitsuba's linear falloff; the axis is the emitter's
+  local +z), ``directional`` -> :class:`~phongvsphys.lights.DirectionalLight` (``irradiance``,
+  the travel direction is the local +z), ``constant`` -> the ambient term
+  :class:`~phongvsphys.lights.AmbientLight` (``radiance``), an ``area`` emitter on a
+  ``rectangle`` or ``disk`` shape -> :class:`~phongvsphys.lights.AreaLight` (centre and half
+  axes from the shape's ``to_world``, emitting on the side of the shape's normal, which
+  honours ``flip_normals``). Anything else is a ``ValueError`` naming the emitter. Mitsuba's
+  lights have no attenuation constants, so the imported ones have none (``(1, 0, 0)``): in
+  the ``lecture`` / ``opengl`` conventions a Mitsuba light is not dimmed with distance.
+- **Shadows** (``shadows=True``): a ``visibility`` callable for :func:`shade` that traces
+  one ``scene.ray_test`` per (point, light) pair, and per (point, area-light sample) pair.
+
+With ``convention="physical"`` and ``shadows=True`` the result is what Mitsuba's ``direct``
+integrator converges to on the same scene for ``phong`` surfaces lit by point, spot,
+directional and area lights (``tests/test_hack.py`` checks this), up to the deterministic
+quadrature of area lights (``area_samples`` points each).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["render_hack", "gbuffer", "GBuffer", "load_scene", "lights_from_scene",
+           "materials_from_scene", "make_visibility", "CONVENTIONS", "SUPPORTED_EMITTERS"]
+
+#: The conventions :func:`render_hack` accepts (those of :func:`phongvsphys.evaluator.shade`).
+CONVENTIONS = ("lecture", "opengl", "physical")
+
+#: Mitsuba emitter plugins that :func:`lights_from_scene` understands (``area`` on these shapes).
+SUPPORTED_EMITTERS = ("point", "spot", "directional", "constant", "area")
+AREA_SHAPE_CLASSES = {"Rectangle": "rectangle", "Disk": "disk"}
+
+# Mitsuba class names of the supported emitter plugins.
+_EMITTER_CLASSES = {"PointLight": "point", "SpotLight": "spot", "DirectionalEmitter": "directional",
+                    "ConstantBackgroundEmitter": "constant", "AreaLight": "area"}
+
+
+# --------------------------------------------------------------------------------------
+# Loading
+# --------------------------------------------------------------------------------------
+
+def load_scene(scene, **parameters):
+    """A loaded ``mi.Scene`` from a path to a Mitsuba XML file, or ``scene`` itself if loaded.
+
+    Parameter ``scene``: a ``str`` / ``os.PathLike`` path or an ``mi.Scene``. ``parameters``:
+    values for the file's ``<default name=... />`` entries (e.g. ``res=32``), paths only.
+    Raises ``FileNotFoundError`` naming a missing file and ``ValueError`` for anything else.
+    """
+    import mitsuba as mi
+    if isinstance(scene, mi.Scene):
+        if parameters:
+            raise ValueError(f"scene parameters {sorted(parameters)} apply to a scene file, not a loaded mi.Scene")
+        return scene
+    if isinstance(scene, (str, os.PathLike)):
+        path = os.fspath(scene)
+        if not os.path.isfile(path):
+            raise FileNotFoundError(f"scene file not found: {path}")
+        return mi.load_file(path, **parameters)
+    raise ValueError(f"scene must be a path to a Mitsuba XML file or a loaded mi.Scene, got {scene!r}")
+
+
+# --------------------------------------------------------------------------------------
+# Reading Mitsuba objects
+# --------------------------------------------------------------------------------------
+
+def _rgb(value) -> tuple[float, float, float]:
+    """An RGB triple from a Mitsuba scalar / Color3f parameter value (a grey value repeated)."""
+    a = np.asarray(value, dtype=np.float64).reshape(-1)
+    if a.size == 1:
+        a = np.repeat(a, 3)
+    if a.size != 3:
+        raise ValueError(f"expected a grey value or an RGB colour, got {value!r}")
+    return tuple(float(x) for x in a)
+
+
+def _matrix(transform) -> np.ndarray:
+    """A ``mi.AffineTransform4f`` / ``mi.Transform4f`` parameter as a 4x4 NumPy matrix."""
+    m = np.asarray(transform.matrix, dtype=np.float64)
+    return m.reshape(4, 4, -1)[:, :, 0] if m.ndim == 3 else m.reshape(4, 4)
+
+
+def _colour_parameter(params, key: str, owner: str) -> tuple[float, float, float]:
+    """The uniform colour ``key`` of an emitter, or a ValueError saying a texture is not supported."""
+    if key not in params:
+        raise ValueError(f"{owner}: its '{key.split('.')[0]}' must be a constant colour (rgb/spectrum "
+                         f"value), not a texture; parameters: {', '.join(params.keys())}")
+    return _rgb(params[key])
+
+
+def _name(obj) -> str:
+    return obj.id() or obj.class_name()
+
+
+def _area_light(emitter, area_samples: int):
+    """The :class:`~phongvsphys.lights.AreaLight` of an ``area`` emitter on a rectangle or disk."""
+    import mitsuba as mi
+
+    from .lights import AreaLight
+
+    shape = emitter.get_shape()
+    owner = f"area emitter '{_name(emitter)}' on shape '{_name(shape)}'"
+    if shape.class_name() not in AREA_SHAPE_CLASSES:
+        raise ValueError(f"{owner}: area lights are supported on {', '.join(AREA_SHAPE_CLASSES.values())} "
+                         f"shapes only, not {shape.class_name()}")
+    radiance = _colour_parameter(mi.traverse(emitter), "radiance.value", owner)
+    m = _matrix(mi.traverse(shape)["to_world"])
+    # Both shapes are [-1,1]^2 / the unit disk at z = 0 in local space: the images of the
+    # local x and y axes are the half axes, the image of the origin is the centre.
+    center, half_u, half_v = m[:3, 3], m[:3, 0], m[:3, 1]
+    # The emitting side is the shape's normal as Mitsuba has it (inverse-transpose of +z,
+    # flipped by flip_normals). A mirroring to_world, or flip_normals, puts it opposite to
+    # cross(u, v); flipping half_v covers the same points and puts AreaLight's side right.
+    ps = shape.sample_position(0.0, mi.Point2f(0.5, 0.5))
+    normal = np.asarray(ps.n, dtype=np.float64).reshape(3, -1)[:, 0]
+    if np.dot(np.cross(half_u, half_v), normal) < 0.0:
+        half_v = -half_v
+    return AreaLight(tuple(center), tuple(half_u), tuple(half_v), radiance,
+                     shape=AREA_SHAPE_CLASSES[shape.class_name()], samples=area_samples)
+
+
+def lights_from_scene(scene, area_samples: int = 64) -> list:
+    """The scene's emitters as :mod:`phongvsphys.lights` values (see the module docstring).
+
+    Parameter ``scene``: a loaded ``mi.Scene``. Parameter ``area_samples``: the number of
+    quadrature points of each area light (``AreaLight.samples``). Raises ``ValueError``
+    naming any emitter that is not ``point``, ``spot``, ``directional``, ``constant``, or
+    ``area`` on a ``rectangle`` / ``disk`` shape, or whose colour is a texture.
+    """
+    import mitsuba as mi
+
+    from .lights import AmbientLight, DirectionalLight, PointLight, SpotLight
+
+    lights = []
+    for emitter in scene.emitters():
+        kind = _EMITTER_CLASSES.get(emitter.class_name())
+        owner = f"{kind or ''} emitter '{_name(emitter)}'".strip()
+        if kind is None:
+            raise ValueError(f"emitter '{_name(emitter)}' of class {emitter.class_name()} is not supported by "
+                             f"render_hack; supported: {', '.join(SUPPORTED_EMITTERS)} "
+                             f"(area on {'/'.join(AREA_SHAPE_CLASSES.values())} shapes)")
+        params = mi.traverse(emitter)
+        if kind == "point":
+            position = np.asarray(params["position"], dtype=np.float64).reshape(3, -1)[:, 0]
+            lights.append(PointLight(tuple(position), _colour_parameter(params, "intensity.value", owner)))
+        elif kind == "spot":
+            if any(k.startswith("texture.") and k != "texture.value" for k in params.keys()):
+                raise ValueError(f"{owner}: a projected texture is not supported by render_hack")
+            m = _matrix(params["to_world"])
+            # Mitsuba's spot sits at the local origin and points along its local +z.
+            lights.append(SpotLight(tuple(m[:3, 3]), tuple(m[:3, 2]),
+                                    _colour_parameter(params, "intensity.value", owner),
+                                    cutoff_deg=float(np.asarray(params["cutoff_angle"]).reshape(-1)[0]),
+                                    beam_width_deg=float(np.asarray(params["beam_width"]).reshape(-1)[0])))
+        elif kind == "directional":
+            # The travel direction is the emitter's local +z (its 'direction' sets to_world).
+            m = _matrix(params["to_world"])
+            lights.append(DirectionalLight(tuple(m[:3, 2]), _colour_parameter(params, "irradiance.value", owner)))
+        elif kind == "constant":
+            lights.append(AmbientLight(_colour_parameter(params, "radiance.value", owner)))
+        else:
+            lights.append(_area_light(emitter, area_samples))
+    return lights
+
+
+def _phong_plugin_extras(bsdf):
+    """(ambient RGB or None, energy scale, normalized) of a ``phong`` BSDF; (None, 1, True) otherwise."""
+    import mitsuba as mi
+    ambient_texture = getattr(bsdf, "m_ambient", None)
+    ambient = None
+    if ambient_texture is not None:
+        params = mi.traverse(ambient_texture)
+        if "value" in params:
+            ambient = _rgb(params["value"])
+        else:  # a textured ambient reflectance: its mean, as the mapping does for textures
+            ambient = _rgb(float(np.mean(np.asarray(ambient_texture.mean()))))
+    scale = float(np.asarray(getattr(bsdf, "m_scale", 1.0)).reshape(-1)[0])
+    return ambient, scale, bool(getattr(bsdf, "m_normalized", True))
+
+
+def materials_from_scene(scene, convention: str = "lecture") -> list:
+    """One :class:`~phongvsphys.lights.Material` per shape of ``scene``, in ``scene.shapes()`` order.
+
+    Parameter ``scene``: a loaded ``mi.Scene``. Parameter ``convention``: for ``"physical"``
+    the reflectances are those Mitsuba renders with: a ``phong`` BSDF's energy-conservation
+    scale (applied when ``k_d + k_s > 1``) is included, and a ``phong`` BSDF with
+    ``normalized=false`` is rejected (the physical convention uses the normalised lobe).
+    Other conventions take the coefficients as written in the scene, as the lecture does.
+    Raises ``ValueError`` naming the BSDF and the shape when there is no Phong equivalent.
+    """
+    from .lights import Material
+    from .mapping import phong_equivalent
+
+    materials = []
+    for shape in scene.shapes():
+        bsdf = shape.bsdf()
+        equivalent = phong_equivalent(bsdf, shape_name=_name(shape))
+        ambient, scale, normalized = _phong_plugin_extras(bsdf)
+        diffuse, specular = np.asarray(equivalent.diffuse), np.asarray(equivalent.specular)
+        if convention == "physical":
+            if not normalized:
+                raise ValueError(f"shape '{_name(shape)}': its phong BSDF has normalized=false, which the "
+                                 f"physical convention (normalised lobe) cannot reproduce")
+            diffuse, specular = diffuse * scale, specular * scale
+        materials.append(Material(ambient=equivalent.diffuse if ambient is None else ambient,
+                                  diffuse=tuple(diffuse), specular=tuple(specular),
+                                  shininess=equivalent.exponent, lobe=equivalent.lobe))
+    return materials
+
+
+# --------------------------------------------------------------------------------------
+# G-buffer
+# --------------------------------------------------------------------------------------
+
+@dataclass
+class GBuffer:
+    """What the sensor's primary rays see, one entry per ray (``width * height * spp`` rays).
+
+    Ray ``k`` belongs to pixel ``k // spp``, pixel ``p`` is at column ``p % width``, row
+    ``p // width`` (row 0 at the top, as in Mitsuba's films). Fields: ``position``
+    (``mi.Point3f``), ``normal`` (the shading normal, ``mi.Vector3f``), ``eye`` (the ray
+    origin, ``mi.Point3f``), ``direction`` (the unit ray direction, ``mi.Vector3f``),
+    ``shape_index`` (``mi.Int32``: index into ``scene.shapes()``, -1 for a miss),
+    ``emitted`` (``mi.Color3f``: radiance of an emitter seen directly, see the module
+    docstring), ``weight`` (``mi.Color3f``: the sensor's importance weight, 1 for a
+    perspective camera), ``width``, ``height``, ``spp``.
+    """
+
+    position: object
+    normal: object
+    eye: object
+    direction: object
+    shape_index: object
+    emitted: object
+    weight: object
+    width: int
+    height: int
+    spp: int
+
+
+def _check_count(value, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    return int(value)
+
+
+def _check_seed(seed) -> int:
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    return int(seed)
+
+
+def gbuffer(scene, spp: int = 1, seed: int = 0) -> GBuffer:
+    """Trace the primary rays of ``scene``'s first sensor: a :class:`GBuffer`.
+
+    Parameters: ``scene``, a loaded ``mi.Scene`` (or a path); ``spp``, rays per pixel
+    (>= 1); ``seed``, the seed of the sensor's sampler (a copy of it: the scene's own is not
+    touched). Pixel ``(x, y)``'s rays start at film positions ``((x, y) + jitter) / size``
+    of the film's crop window, as Mitsuba's integrators sample them. Vectorised: one
+    ``ray_intersect`` over all ``width * height * spp`` rays.
+    """
+    import drjit as dr
+    import mitsuba as mi
+
+    scene = load_scene(scene)
+    spp, seed = _check_count(spp, "spp"), _check_seed(seed)
+    sensors = scene.sensors()
+    if not sensors:
+        raise ValueError("the scene has no sensor (camera)")
+    sensor = sensors[0]
+    film = sensor.film()
+    width, height = (int(c) for c in film.crop_size())
+    count = width * height * spp
+
+    sampler = sensor.sampler().fork()
+    sampler.set_sample_count(spp)
+    sampler.set_samples_per_wavefront(spp)
+    sampler.seed(seed, count)
+
+    index = dr.arange(mi.UInt32, count)
+    pixel = index // spp
+    pixel_xy = mi.Vector2f(mi.Float(pixel % width), mi.Float(pixel // width))
+    # The sample dimensions are drawn in the order of Mitsuba's SamplingIntegrator::render_sample
+    # (pixel jitter, aperture, time, wavelength), so with the same sampler, seed and spp these
+    # are exactly the primary rays of mi.render(scene, seed=seed, spp=spp).
+    film_position = (pixel_xy + sampler.next_2d()) * mi.ScalarVector2f(1.0 / width, 1.0 / height)
+    aperture = sampler.next_2d() if sensor.needs_aperture_sample() else mi.Point2f(0.5)
+    time = mi.Float(sensor.shutter_open())
+    if sensor.shutter_open_time() > 0.0:
+        time += sampler.next_1d() * sensor.shutter_open_time()
+    wavelength_sample = sampler.next_1d() if mi.is_spectral else mi.Float(0.0)
+    ray, weight = sensor.sample_ray(time, wavelength_sample, film_position, aperture)
+    si = scene.ray_intersect(ray)
+
+    shape_index = dr.full(mi.Int32, -1, count)
+    for i, shape in enumerate(scene.shapes()):  # a loop over shapes, not over rays
+        shape_index = dr.select(si.is_valid() & (si.shape == mi.ShapePtr(shape)), i, shape_index)
+    # Mitsuba's own emitter evaluation: area emitters on hit shapes, the environment on misses.
+    emitted = mi.Color3f(si.emitter(scene).eval(si))
+    gb = GBuffer(position=mi.Point3f(si.p), normal=mi.Vector3f(si.sh_frame.n), eye=mi.Point3f(ray.o),
+                 direction=mi.Vector3f(ray.d), shape_index=shape_index, emitted=emitted, weight=mi.Color3f(weight),
+                 width=width, height=height, spp=spp)
+    dr.eval(gb.position, gb.normal, gb.eye, gb.direction, gb.shape_index, gb.emitted, gb.weight)
+    return gb
+
+
+# --------------------------------------------------------------------------------------
+# Shadows
+# --------------------------------------------------------------------------------------
+
+def make_visibility(scene):
+    """A ``visibility(points, to_light, distance) -> mi.Bool`` callable for :func:`shade`.
+
+    It traces shadow rays with ``scene.ray_test``: True where nothing lies between a point
+    and the light. The callable only gets points and directions, not normals, so instead of
+    Mitsuba's offset along the normal (``spawn_ray_to``) the ray starts a little along
+    ``to_light``: ``(1 + max|p|) * RayEpsilon``, Mitsuba's own offset scale; shade only asks
+    about lit directions (N.L > 0), where this leaves the surface. The ray stops short of
+    the light by Mitsuba's ``ShadowEpsilon`` (relative), so an area light's own surface, where
+    the sample point lies, does not count as an occluder. ``distance = inf`` (directional
+    lights) tests the whole ray.
+    """
+    import drjit as dr
+    import mitsuba as mi
+
+    ray_epsilon, shadow_epsilon = float(mi.math.RayEpsilon), float(mi.math.ShadowEpsilon)
+
+    def visibility(points, to_light, distance):
+        points, to_light, distance = mi.Point3f(points), mi.Vector3f(to_light), mi.Float(distance)
+        magnitude = dr.maximum(dr.maximum(dr.abs(points.x), dr.abs(points.y)), dr.abs(points.z))
+        offset = (1.0 + magnitude) * ray_epsilon
+        ray = mi.Ray3f(points + offset * to_light, to_light)
+        ray.maxt = dr.select(dr.isinf(distance), dr.inf, distance * (1.0 - shadow_epsilon) - offset)
+        return ~scene.ray_test(ray, ray.maxt > 0.0)
+
+    return visibility
+
+
+# --------------------------------------------------------------------------------------
+# The renderer
+# --------------------------------------------------------------------------------------
+
+def _is_black(material) -> bool:
+    return not any(any(c > 0.0 for c in colour) for colour in
+                   (material.ambient, material.diffuse, material.specular, material.emission))
+
+
+def render_hack(scene, convention: str = "lecture", shadows: bool = False, spp: int = 1, seed: int = 0,
+                area_samples: int = 64) -> np.ndarray:
+    """Render ``scene`` with the lecture's lighting model: an (H, W, 3) float32 image.
+
+    Parameters:
+    ``scene``: a path to a Mitsuba XML file or a loaded ``mi.Scene``; its first sensor gives
+    the camera and film, its shapes' BSDFs the materials and its emitters the lights (module
+    docstring).
+    ``convention``: ``"lecture"``, ``"opengl"`` or ``"physical"``, passed to
+    :func:`phongvsphys.evaluator.shade` (see there for the formula of each).
+    ``shadows``: trace shadow rays (``scene.ray_test``) to every light and area-light sample.
+    ``spp``: primary rays per pixel (pixel jitter); the shading of a pixel's rays is
+    averaged (box filter). ``seed``: seed of the pixel jitter.
+    ``area_samples``: quadrature points per area light (:class:`~phongvsphys.lights.AreaLight`).
+
+    The image writes with ``mi.Bitmap`` / ``mi.util.write_bitmap`` as EXR or PNG. Raises
+    ``ValueError`` naming a bad ``convention``, ``spp``, ``seed`` or ``area_samples``, an
+    unsupported BSDF (and its shape) or emitter; ``FileNotFoundError`` for a missing file.
+    """
+    import drjit as dr
+    import mitsuba as mi
+
+    from .evaluator import shade
+
+    if convention not in CONVENTIONS:
+        raise ValueError(f"convention must be one of {CONVENTIONS}, got {convention!r}")
+    spp, seed = _check_count(spp, "spp"), _check_seed(seed)
+    area_samples = _check_count(area_samples, "area_samples")
+    scene = load_scene(scene)
+    lights = lights_from_scene(scene, area_samples)
+    materials = materials_from_scene(scene, convention)
+    gb = gbuffer(scene, spp, seed)
+    visibility = make_visibility(scene) if shadows else None
+
+    radiance = dr.zeros(mi.Color3f, dr.width(gb.shape_index))
+    groups: dict = {}  # shapes that share a material are shaded in one call
+    for i, material in enumerate(materials):
+        if not _is_black(material):
+            groups.setdefault(material, []).append(i)
+    for material, shape_indices in groups.items():  # a loop over materials, not over rays
+        mask = dr.zeros(mi.Bool, dr.width(gb.shape_index))
+        for i in shape_indices:
+            mask |= gb.shape_index == i
+        rays = dr.compress(mask)
+        if dr.width(rays) == 0:
+            continue
+        colour = shade(dr.gather(mi.Point3f, gb.position, rays), dr.gather(mi.Vector3f, gb.normal, rays),
+                       dr.gather(mi.Point3f, gb.eye, rays), material, lights,
+                       convention=convention, visibility=visibility)
+        dr.scatter(radiance, mi.Color3f(colour), rays)
+    radiance = (radiance + gb.emitted) * gb.weight
+
+    # Box filter: the mean of each pixel's spp consecutive rays.
+    channels = [dr.block_sum(radiance[c], spp) * (1.0 / spp) for c in range(3)]
+    image = np.stack([np.asarray(c, dtype=np.float32) for c in channels], axis=-1)
+    return image.reshape(gb.height, gb.width, 3)
