@@ -273,7 +273,7 @@ def initial_guesses(target_bsdf, lobe: str, count: int, seed: int) -> list[Phong
 
 
 def _optimise(target_eval, norm_sq: float, grid: FitGrid, start: PhongParams, settings: FitSettings):
-    """One Adam run from ``start``; returns (PhongParams, loss history)."""
+    """One Adam run from ``start``; returns (best iterate, last iterate, loss history)."""
     bsdf = load_phong(start)
     params = mi.traverse(bsdf)
     opt = mi.ad.Adam(lr=settings.learning_rate)
@@ -292,15 +292,22 @@ def _optimise(target_eval, norm_sq: float, grid: FitGrid, start: PhongParams, se
         loss = _squared_error(eval_cosine(bsdf, grid.wi, grid.wo), target_eval, grid) * inv_norm
         dr.backward(loss)
         history[it] = float(loss[0])
+        if it == 0 or history[it] < best_loss:
+            # Adam takes steps of about the learning rate even at the optimum: keep the best iterate.
+            best_loss, best = history[it], _current(opt, start.lobe)
         opt.step()
         # Projection onto 0 <= k <= max_reflectance (Adam's state is kept: same shape).
         opt["diffuse"] = dr.clip(opt["diffuse"], 0.0, settings.max_reflectance)
         opt["specular"] = dr.clip(opt["specular"], 0.0, settings.max_reflectance)
         opt["log_exponent"] = dr.clip(opt["log_exponent"], 0.0, math.log(1e5))
-    result = PhongParams(tuple(float(v) for v in np.asarray(opt["diffuse"]).ravel()),
-                         tuple(float(v) for v in np.asarray(opt["specular"]).ravel()),
-                         float(np.exp(np.asarray(opt["log_exponent"]).ravel()[0])), start.lobe)
-    return result, history
+    return best, _current(opt, start.lobe), history
+
+
+def _current(opt, lobe: str) -> PhongParams:
+    """The optimiser's current values as :class:`PhongParams`."""
+    return PhongParams(tuple(float(v) for v in np.asarray(opt["diffuse"]).ravel()),
+                       tuple(float(v) for v in np.asarray(opt["specular"]).ravel()),
+                       float(np.exp(np.asarray(opt["log_exponent"]).ravel()[0])), lobe)
 
 
 def fit_phong(target_bsdf, lobe: str = "blinn", settings: FitSettings | None = None,
@@ -330,9 +337,11 @@ def fit_phong(target_bsdf, lobe: str = "blinn", settings: FitSettings | None = N
     else:
         starts_used = [PhongParams(p.diffuse, p.specular, max(float(p.exponent), 1.0), lobe) for p in starts]
     for guess in starts_used:
-        params, history = _optimise(target_eval, norm_sq, grid, guess, settings)
-        # The last recorded loss belongs to the parameters before the last step: re-measure.
-        final_sq = float(_squared_error(eval_cosine(load_phong(params), grid.wi, grid.wo), target_eval, grid)[0])
+        best_seen, last, history = _optimise(target_eval, norm_sq, grid, guess, settings)
+        # The history's losses precede each step: measure the last iterate too, keep the better.
+        last_sq = float(_squared_error(eval_cosine(load_phong(last), grid.wi, grid.wo), target_eval, grid)[0])
+        params, final_sq = (last, last_sq) if last_sq <= history.min() * norm_sq else \
+            (best_seen, float(history.min()) * norm_sq)
         rel = math.sqrt(max(final_sq, 0.0) / norm_sq)
         records.append({"initial": guess.as_dict(), "final_relative_error": rel})
         if best is None or rel < best[0]:

@@ -180,7 +180,8 @@ def run_fit_all(out: Path, settings, quick: bool, image_fit: bool, variant: str 
                                              row["analytic_exponent"], lobe)
                 fitted_lobes[f"{lobe} analytic (n={mapped.exponent:.3g})"] = analysis.in_plane_lobe(
                     fitting.load_phong(mapped), n_angles=lobe_angles)
-        plots.plot_fit_lobes(target_lobe, fitted_lobes, out / "lobes" / slug(spec.label), title=spec.label)
+        plots.plot_fit_lobes(target_lobe, fitted_lobes, out / "lobes" / f"{len(rows) // 2 - 1:02d}_{slug(spec.label)}",
+                             title=spec.label)
     plots.plot_exponent_vs_alpha(rows, out / "exponent_vs_alpha")
     plots.plot_error_bars(rows, out / "errors")
     for lobe in ("blinn", "phong"):

@@ -1,0 +1,88 @@
+"""The ``analyze`` and ``fit`` commands: good runs at tiny sizes, bad input -> exit 2, one line."""
+
+import json
+
+import phongvsphys  # noqa: F401  (first: libLLVM choice)
+
+import mitsuba as mi
+import pytest
+
+from phongvsphys import cli
+
+
+def run(argv, capsys):
+    status = cli.main(argv)
+    captured = capsys.readouterr()
+    return status, captured.out, captured.err
+
+
+def test_analyze_overlays_bsdfs_and_writes_figures_and_data(tmp_path, capsys):
+    out = tmp_path / "analyze"
+    status, stdout, stderr = run(["analyze", "diffuse:reflectance=0.5", "phong:exponent=20,lobe=blinn",
+                                  "--quick", "--out", str(out)], capsys)
+    assert status == 0, stderr
+    for name in ("lobes_linear", "lobes_log_cos", "albedo", "reciprocity", "image_slice", "lit_sphere",
+                 "intensity_curves"):
+        assert (out / f"{name}.png").stat().st_size > 1000
+        assert (out / f"{name}.svg").read_text().lstrip().startswith("<?xml")
+    assert len(list(out.glob("*.npz"))) == 2
+    summary = json.loads((out / "summary.json").read_text())
+    diffuse = summary["bsdfs"][0]
+    assert diffuse["max_albedo"] == pytest.approx(0.5, rel=1e-5)
+    assert diffuse["reciprocity_max_relative_error"] < 1e-4
+    assert "diffuse(reflectance=0.5): albedo" in stdout
+
+
+def test_fit_prints_parameters_and_writes_a_loadable_xml_snippet(tmp_path, capsys):
+    xml, data = tmp_path / "fit.xml", tmp_path / "fit.json"
+    status, stdout, stderr = run(["fit", "phong:exponent=30,lobe=blinn,diffuse_reflectance=0.2,specular_reflectance=0.3",
+                                  "--quick", "--lobe", "both", "--xml", str(xml), "--json", str(data)], capsys)
+    assert status == 0, stderr
+    assert "[blinn]" in stdout and "[phong]" in stdout and "rel. error" in stdout
+    rows = json.loads(data.read_text())
+    assert [r["lobe"] for r in rows] == ["blinn", "phong"]
+    # The first start of a phong target is its own mapping: the blinn fit is exact.
+    assert rows[0]["fitted_exponent"] == pytest.approx(30.0, rel=1e-3)
+    assert rows[0]["fit_relative_error"] < 1e-3
+    text = xml.read_text()
+    first = text.split("</bsdf>")[0].split("-->", 1)[1] + "</bsdf>"
+    bsdf = mi.load_string(first.replace('<bsdf type="phong">', '<bsdf version="3.0.0" type="phong">'))
+    assert mi.traverse(bsdf)["exponent.value"][0] == pytest.approx(rows[0]["fitted_exponent"], rel=1e-4)
+
+
+def test_fit_all_writes_table_and_figures(tmp_path, capsys):
+    out = tmp_path / "fit"
+    status, stdout, stderr = run(["fit", "--all", "--quick", "--out", str(out)], capsys)
+    assert status == 0, stderr
+    table = json.loads((out / "fit_table.json").read_text())
+    assert len(table["rows"]) == 2 * 15
+    assert {r["lobe"] for r in table["rows"]} == {"blinn", "phong"}
+    assert table["image_fit"]["relative_rmse"] > 0.0
+    markdown = (out / "fit_table.md").read_text()
+    assert markdown.count("\n| roughconductor") == 2 * 13 and "Image-space fit" in markdown
+    for name in ("exponent_vs_alpha", "errors", "residual_maps_blinn", "residual_maps_phong", "loss_curves",
+                 "image_fit"):
+        assert (out / f"{name}.png").exists() and (out / f"{name}.svg").exists()
+    assert len(list((out / "lobes").glob("*.png"))) == 15
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["analyze", "velvet:alpha=0.1"], "unknown BSDF type 'velvet'"),
+    (["analyze", "diffuse:reflectance=abc"], "'reflectance' must be a number"),
+    (["analyze", "missing_file.xml"], "no such file"),
+    (["analyze", "diffuse", "--samples", "1"], "'--samples' must be >= 2"),
+    (["fit"], "give a TARGET"),
+    (["fit", "diffuse", "--all"], "either TARGET or --all"),
+    (["fit", "roughconductor:alpha=0.1", "--lobe", "torrance"], "'--lobe' must be one of"),
+    (["fit", "roughconductor:alpha=0.1", "--grid", "3x3"], "'--grid'"),
+    (["fit", "roughconductor:alpha=-1"], "'alpha' must be > 0"),
+    (["fit", "roughconductor:alpha=0.1", "--iterations", "0"], "'iterations' must be >= 1"),
+    (["fit", "--all", "--xml", "x.xml"], "--xml and --json are for one TARGET"),
+])
+def test_bad_input_exits_2_with_one_line_and_no_traceback(argv, fragment, capsys):
+    status, stdout, stderr = run(argv, capsys)
+    assert status == 2
+    lines = [line for line in stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, stderr
+    assert lines[0].startswith("phongvsphys: error: ") and fragment in lines[0], lines[0]
+    assert "Traceback" not in stderr + stdout
