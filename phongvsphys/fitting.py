@@ -382,9 +382,10 @@ class ResidualMap:
 
     ``share`` (D, H): fraction of ``sum w (d eval)^2`` in each (theta_d, theta_h) bin, with
     bin edges ``theta_h_edges``/``theta_d_edges`` in degrees. ``regions``: fractions in the
-    ``specular`` peak (theta_h below twice the fitted lobe's half-width at half maximum),
-    ``grazing`` (otherwise, with view or light beyond 60 degrees) and ``off_specular`` (the
-    rest). ``underestimated``: fraction of the residual where Phong is below the target.
+    specular peak (theta_h below twice the fitted lobe's half-width at half maximum), split
+    into ``specular`` (theta_d <= 60 degrees) and ``specular_grazing`` (theta_d > 60: at the
+    peak theta_d is the angle of incidence); ``grazing`` (off the peak, view or light beyond
+    60 degrees) and ``off_specular`` (the rest). ``underestimated``: fraction of the residual where Phong is below the target.
     ``peak_half_width_deg``: the lobe half-width used, in theta_h.
     """
 
@@ -429,10 +430,12 @@ def residual_map(target_bsdf, params: PhongParams, grid: FitGrid, bins: int = 18
     hist, _, _ = np.histogram2d(theta_d, theta_h, bins=(edges, edges), weights=contribution)
     half = lobe_half_width_deg(params)
     peak = theta_h < 2.0 * half
+    peak_grazing = peak & (theta_d > grazing_deg)
     grazing = ~peak & (np.maximum(grid.theta_v, grid.theta_l) > math.radians(grazing_deg))
     off = ~peak & ~grazing
     regions = {name: float(contribution[mask].sum() / total)
-               for name, mask in (("specular", peak), ("grazing", grazing), ("off_specular", off))}
+               for name, mask in (("specular", peak & ~peak_grazing), ("specular_grazing", peak_grazing),
+                                  ("grazing", grazing), ("off_specular", off))}
     under = float(contribution[np.mean(diff, axis=1) < 0.0].sum() / total)
     return ResidualMap(edges, edges, hist / total, regions, under, half)
 

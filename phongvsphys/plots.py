@@ -32,6 +32,14 @@ def save_figure(fig, stem) -> list[Path]:
     return paths
 
 
+def short_label(label: str) -> str:
+    """A BSDF label shortened for panel titles (the full one is in legends and data files)."""
+    for long, short in (("distribution=", ""), ("roughconductor", "rcond"), ("roughplastic", "rplastic"),
+                        ("diffuse_reflectance", "kd"), ("specular_reflectance", "ks"), ("material=", "")):
+        label = label.replace(long, short)
+    return label
+
+
 def _grey(rgb: np.ndarray) -> np.ndarray:
     return np.mean(rgb, axis=-1)
 
@@ -75,9 +83,9 @@ def plot_lobes(analyses, stem, log_scale: bool = False, with_cosine: bool = Fals
         ax.set_thetamax(90)
         if log_scale:
             ax.set_rlim(0, LOG_DECADES)
-            ticks = np.arange(0, LOG_DECADES + 1)
+            ticks = np.arange(0, LOG_DECADES + 1, 2)  # every other decade: labels must not overlap
             ax.set_rticks(ticks)
-            ax.set_yticklabels([f"{top * 10.0 ** (t - LOG_DECADES):.2g}" for t in ticks], fontsize=7)
+            ax.set_yticklabels([f"{top * 10.0 ** (t - LOG_DECADES):.1g}" for t in ticks], fontsize=7)
         ax.set_title(f"theta_i = {theta_i:g} deg (dashed: incident)", fontsize=9)
         ax.set_xlabel("theta_o [deg], + on the mirror side", fontsize=8)
         ax.set_ylabel(quantity + (" (log)" if log_scale else ""), fontsize=8, labelpad=18)
@@ -107,8 +115,8 @@ def plot_albedo(analyses, stem) -> list[Path]:
 def plot_reciprocity(analyses, stem) -> list[Path]:
     """Relative reciprocity error over the outgoing hemisphere, per BSDF (rows) and theta_i (columns)."""
     n_i = len(analyses[0].reciprocity.theta_i_deg)
-    fig, axes = plt.subplots(len(analyses), n_i, subplot_kw={"projection": "polar"},
-                             figsize=(3.4 * n_i, 3.2 * len(analyses)), squeeze=False)
+    fig, axes = plt.subplots(len(analyses), n_i, subplot_kw={"projection": "polar"}, layout="constrained",
+                             figsize=(3.6 * n_i, 3.6 * len(analyses)), squeeze=False)
     vmax = max(max(a.reciprocity.max_error for a in analyses), 1e-7)
     for row, a in enumerate(analyses):
         rec = a.reciprocity
@@ -117,13 +125,14 @@ def plot_reciprocity(analyses, stem) -> list[Path]:
         for col in range(n_i):
             ax = axes[row, col]
             mesh = ax.pcolormesh(phi, theta, rec.relative_error[col], vmin=0.0, vmax=vmax, cmap="magma", shading="flat")
-            ax.set_title(f"{a.label}\ntheta_i = {rec.theta_i_deg[col]:g} deg, max {rec.relative_error[col].max():.1e}",
+            ax.set_title(f"{short_label(a.label)}\ntheta_i = {rec.theta_i_deg[col]:g} deg, "
+                         f"max {rec.relative_error[col].max():.1e}",
                          fontsize=7)
             ax.set_xlabel("phi_o [deg]", fontsize=7)
             ax.set_ylabel("theta_o [deg]", fontsize=7, labelpad=14)
             ax.tick_params(labelsize=6)
-        fig.colorbar(mesh, ax=axes[row, -1], label="|f(wi,wo) - f(wo,wi)| / mean [relative]", shrink=0.8)
-    fig.suptitle("Reciprocity error")
+        fig.colorbar(mesh, ax=axes[row, -1], label="relative error [1]", shrink=0.8)
+    fig.suptitle("Reciprocity error |f(wi,wo) - f(wo,wi)| / mean(|f(wi,wo)|, |f(wo,wi)|)")
     return save_figure(fig, stem)
 
 
@@ -239,7 +248,7 @@ def plot_residual_maps(residuals, stem) -> list[Path]:
     count = len(residuals)
     cols = min(count, 4)
     rows = int(math.ceil(count / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(3.8 * cols, 3.3 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.5 * rows), squeeze=False, layout="constrained")
     for ax in axes.ravel()[count:]:
         ax.axis("off")
     for ax, (label, res) in zip(axes.ravel(), residuals):
@@ -248,9 +257,9 @@ def plot_residual_maps(residuals, stem) -> list[Path]:
                        extent=(res.theta_h_edges[0], res.theta_h_edges[-1], res.theta_d_edges[0], res.theta_d_edges[-1]))
         ax.set_xlabel("theta_h [deg]", fontsize=7)
         ax.set_ylabel("theta_d [deg]", fontsize=7)
-        ax.set_title(label, fontsize=7)
+        ax.set_title(short_label(label), fontsize=7)
         ax.tick_params(labelsize=6)
-        fig.colorbar(im, ax=ax, label="share of squared residual [%]")
+        fig.colorbar(im, ax=ax, label="share of residual [%]")
     fig.suptitle("Where the cosine-weighted squared residual of the fit lies")
     return save_figure(fig, stem)
 

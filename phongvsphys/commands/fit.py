@@ -111,9 +111,10 @@ def markdown_table(rows: list[dict], seconds: float, image_fit: dict | None) -> 
              "Metric: Ngan et al. 2005 cosine-weighted L2 over both hemispheres, polar angles <= 80 deg; "
              "'rel.' = E(fit, target) / E(0, target). k_d, k_s in [0, 1] per channel (the plugin's domain); "
              "'n free' is the exponent when k may exceed 1 (k_s of that fit in brackets). "
-             "Residual shares: specular peak / grazing (>60 deg) / off-specular.", "",
+             "Residual shares: specular peak at theta_d <= 60 deg / specular peak at theta_d > 60 deg / "
+             "grazing off the peak (view or light > 60 deg) / off-specular.", "",
              "| target | lobe | k_d | k_s | n fit | n analytic | fit/analytic | n free (k_s) | rel. err fit | "
-             "rel. err analytic | rel. err free | residual spec/graz/off | Phong below target |",
+             "rel. err analytic | rel. err free | residual spec/spec-grazing/grazing/off | Phong below target |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         ana = r.get("analytic_exponent")
@@ -129,7 +130,8 @@ def markdown_table(rows: list[dict], seconds: float, image_fit: dict | None) -> 
         lines[-1] += (f"{r['fit_relative_error']:.4f} | "
                       + (f"{r['analytic_relative_error']:.4f} | " if ana is not None else "- | ")
                       + (f"{r['unconstrained_relative_error']:.4f} | " if free is not None else "- | ")
-                      + f"{100 * reg['specular']:.0f}% / {100 * reg['grazing']:.0f}% / {100 * reg['off_specular']:.0f}% | "
+                      + f"{100 * reg['specular']:.0f}% / {100 * reg['specular_grazing']:.0f}% / {100 * reg['grazing']:.0f}% / "
+                      f"{100 * reg['off_specular']:.0f}% | "
                       f"{100 * r['residual_underestimated']:.0f}% |")
     if image_fit:
         p, b = image_fit["params"], image_fit.get("brdf_fit_params")
