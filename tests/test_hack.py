@@ -179,17 +179,44 @@ def test_physical_matches_mitsuba_direct_for_area_lights(tmp_path, kinds, passes
     assert abs(bias) < 0.003
 
 
-def test_physical_unmatched_render_agrees_on_average(tmp_path):
-    """Independent of the ray matching: a plain mi.render with its own seed agrees on the mean."""
+@pytest.mark.parametrize("kind", ["point", "spot", "directional", "area"])
+def test_physical_agrees_with_an_independent_mitsuba_render(tmp_path, kind):
+    """Independent of the ray matching: plain mi.render with its own seed. Per pixel the two
+    differ by Monte Carlo noise (printed next to the noise between two Mitsuba renders);
+    the means over the lit pixels agree."""
     import mitsuba as mi
     from phongvsphys.hack import render_hack
 
-    path = _check_scene_file(tmp_path, ["spot", "area"])
-    scene = mi.load_file(path, width=32, height=24)
+    scene = mi.load_file(_check_scene_file(tmp_path, [kind]), width=32, height=24)
     reference = np.asarray(mi.render(scene, spp=1024, seed=11))
-    image = render_hack(scene, convention="physical", shadows=True, spp=64, seed=12, area_samples=128)
+    other = np.asarray(mi.render(scene, spp=1024, seed=12))
+    image = render_hack(scene, convention="physical", shadows=True, spp=256, seed=13, area_samples=256)
     lit = _lit(reference)
-    assert abs(_relative_bias(image, reference, lit)) < 0.005
+    bias = _relative_bias(image, reference, lit)
+    print(f"\n{kind}: independent seeds: mean relative error {_relative_l1(image, reference, lit):.4f} "
+          f"(Mitsuba vs Mitsuba: {_relative_l1(other, reference, lit):.4f}), bias of the mean {bias:+.4f}")
+    assert abs(bias) < 0.005
+
+
+@pytest.mark.parametrize("lobe,exponent", [("phong", 25.0), ("blinn", 80.0)])
+def test_physical_constant_environment_on_a_convex_sphere(lobe, exponent):
+    """A lone convex sphere cannot occlude its own upper hemisphere, so Mitsuba's direct
+    lighting from a constant environment is exactly the evaluator's unoccluded ambient
+    response L (k_d + k_s a(N.V))."""
+    from phongvsphys.hack import gbuffer, render_hack
+
+    bsdf = {"type": "phong", "diffuse_reflectance": {"type": "rgb", "value": [0.5, 0.3, 0.2]},
+            "specular_reflectance": {"type": "rgb", "value": [0.4, 0.4, 0.4]}, "exponent": exponent, "lobe": lobe}
+    sky = {"sky": {"type": "constant", "radiance": {"type": "rgb", "value": [1.0, 0.9, 0.8]}}}
+    scene = _lone_sphere_scene(res=32, bsdf=bsdf, emitters=sky)
+    spp, seed = 4, 1
+    reference = _direct_reference(scene, spp, seed, passes=512)
+    image = render_hack(scene, convention="physical", shadows=True, spp=spp, seed=seed)
+    sphere = np.all(np.asarray(gbuffer(scene, spp, seed).shape_index).reshape(32, 32, spp) == 0, axis=-1)
+    error, bias = _relative_l1(image, reference, sphere), _relative_bias(image, reference, sphere)
+    print(f"\nconstant environment, {lobe} lobe n={exponent:g}: mean relative error over "
+          f"{sphere.sum()} sphere pixels {error:.4f}, bias {bias:+.4f}")
+    assert error < 0.01 and abs(bias) < 0.003
 
 
 # --------------------------------------------------------------------------------------
