@@ -9,7 +9,7 @@ import pytest
 
 from mitsuba.chi2 import BSDFAdapter, ChiSquareTest, SphericalDomain
 
-from phongvsphys import model
+from phongvsphys import analysis, model
 
 
 def phong(**params):
@@ -189,36 +189,14 @@ def test_no_nan_or_inf_on_hostile_queries():
 # --------------------------------------------------------------------------------------
 
 def albedo_monte_carlo(bsdf, theta_deg, samples=400_000, seed=0):
-    """Directional albedo E[weight] over sample(), for each incidence angle; with its standard error."""
-    thetas = np.asarray(theta_deg, dtype=np.float64)
-    k = len(thetas)
-    wi_np = np.stack([np.sin(np.radians(thetas)), np.zeros(k), np.cos(np.radians(thetas))], 1)
-    idx = dr.arange(mi.UInt32, k * samples) // samples
-    wi = dr.gather(mi.Vector3f, mi.Vector3f(wi_np[:, 0], wi_np[:, 1], wi_np[:, 2]), idx)
-    rng = mi.PCG32(size=k * samples, initstate=seed)
-    _, weight = bsdf.sample(mi.BSDFContext(), interaction(wi), rng.next_float32(),
-                            mi.Point2f(rng.next_float32(), rng.next_float32()))
-    w = np.array(weight, dtype=np.float64)[0].reshape(k, samples)
-    return w.mean(1), w.std(1) / math.sqrt(samples)
+    """Directional albedo as E[sample weight] per incidence angle, with its standard error (channel 0)."""
+    mean, err = analysis.albedo_monte_carlo(bsdf, theta_deg, n_samples=samples, seed=seed)
+    return mean[:, 0], err[:, 0]
 
 
-def albedo_quadrature(bsdf, theta_deg, res=768):
-    """Directional albedo by midpoint quadrature of eval over the hemisphere in (cos theta_o, phi)."""
-    thetas = np.asarray(theta_deg, dtype=np.float64)
-    k = len(thetas)
-    # Uniform in (cos theta, phi): d omega = d(cos theta) d phi; eval already has the cosine.
-    mu = (np.arange(res) + 0.5) / res
-    phi = (np.arange(2 * res) + 0.5) / (2 * res) * 2 * np.pi
-    M, P = np.meshgrid(mu, phi, indexing="ij")
-    s = np.sqrt(1 - M ** 2)
-    wo_np = np.stack([s * np.cos(P), s * np.sin(P), M], -1).reshape(-1, 3)
-    m = wo_np.shape[0]
-    wo = mi.Vector3f(np.tile(wo_np[:, 0], k), np.tile(wo_np[:, 1], k), np.tile(wo_np[:, 2], k))
-    t = np.repeat(np.radians(thetas), m)
-    wi = mi.Vector3f(np.sin(t), np.zeros_like(t), np.cos(t))
-    value = np.array(bsdf.eval(mi.BSDFContext(), interaction(wi), wo))[0].reshape(k, m)
-    d_omega = (1.0 / res) * (2 * np.pi / (2 * res))
-    return value.sum(1) * d_omega
+def albedo_quadrature(bsdf, theta_deg, res=384):
+    """Directional albedo by midpoint quadrature of eval over (theta_o, phi_o) (channel 0)."""
+    return analysis.albedo_quadrature(bsdf, theta_deg, n_theta=res, n_phi=2 * res)[:, 0]
 
 
 ANGLES = np.arange(0, 90, 8).tolist() + [89]
@@ -254,7 +232,7 @@ def test_raw_lecture_lobe_is_not_energy_conserving():
     low = phong(normalized=False, exponent=1.0, diffuse_reflectance=0.0, specular_reflectance=ks)
     high = phong(normalized=False, exponent=200.0, diffuse_reflectance=0.0, specular_reflectance=ks)
     low_mc, low_err = albedo_monte_carlo(low, ANGLES)
-    high_quad = albedo_quadrature(high, ANGLES, res=1024)
+    high_quad = albedo_quadrature(high, ANGLES, res=512)
     print(f"raw lobe n=1: albedo {low_mc.max():.3f} (max);  n=200: albedo {high_quad.max():.4f} (max)")
     # Gains energy for low n: 2 pi / 3 = 2.09 at normal incidence.
     assert low_mc[0] == pytest.approx(2 * math.pi / 3, abs=5 * low_err[0] + 1e-3)
