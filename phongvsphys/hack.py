@@ -36,8 +36,14 @@ lecture's model needs, and then shaded by :func:`phongvsphys.evaluator.shade`:
 
 With ``convention="physical"`` and ``shadows=True`` the result is what Mitsuba's ``direct``
 integrator converges to on the same scene for ``phong`` surfaces lit by point, spot,
-directional and area lights (``tests/test_hack.py`` checks this), up to the deterministic
-quadrature of area lights (``area_samples`` points each).
+directional and area lights, and by a ``constant`` environment where nothing occludes it
+(the evaluator takes the environment unoccluded). ``tests/test_hack.py`` checks this: for
+delta lights, with the same seed and spp (hence the very same primary rays), the images agree
+to float precision; for area lights, to Monte Carlo noise, up to the evaluator's deterministic
+area quadrature. That quadrature uses the same ``area_samples`` points at every shading
+point, so penumbrae and glossy reflections of the light come out as steps rather than noise:
+in the test scene (soft shadows, exponents 20 and 60) the mean relative error against a
+converged Mitsuba image is about 1.2% with 64 points, 0.5% with 256, 0.35% with 1024.
 """
 
 from __future__ import annotations
