@@ -155,25 +155,30 @@ def plot_slices(analyses, stem) -> list[Path]:
 
 
 def _tonemap(radiance: np.ndarray, exposure: float) -> np.ndarray:
-    """Linear radiance to displayable sRGB-ish values (scale, clip, gamma 2.2); NaN -> white."""
-    img = np.clip(np.nan_to_num(radiance * exposure, nan=1.0), 0.0, 1.0)
-    return img ** (1.0 / 2.2)
+    """Linear radiance to displayable sRGB-ish values (scale, clip, gamma 2.2); NaN (off the object) -> dark blue."""
+    img = np.clip(radiance * exposure, 0.0, 1.0) ** (1.0 / 2.2)
+    off = ~np.isfinite(img).all(axis=-1)
+    img[off] = (0.1, 0.1, 0.25)
+    return img
 
 
 def plot_spheres(analyses, stem) -> list[Path]:
     """Lit spheres: columns directional light and constant environment, one row per BSDF.
 
-    Each image is exposed so that its 99th-percentile radiance maps to white.
+    Under the light each image is exposed so that its 99th-percentile radiance maps to white;
+    under the environment white is the environment's own radiance 1 (a sphere brighter than
+    that creates energy).
     """
-    fig, axes = plt.subplots(len(analyses), 2, figsize=(6.4, 3.2 * len(analyses)), squeeze=False)
+    fig, axes = plt.subplots(len(analyses), 2, figsize=(6.4, 3.4 * len(analyses)), squeeze=False,
+                             layout="constrained")
     for row, a in enumerate(analyses):
         for col, (image, what) in enumerate(((a.sphere.directional, "directional light, E = 1"),
                                              (a.sphere.environment, "constant environment, L = 1"))):
             ax = axes[row, col]
             finite = image[np.isfinite(image)]
-            level = float(np.percentile(finite, 99)) if finite.size else 1.0
+            level = (float(np.percentile(finite, 99)) if finite.size else 1.0) if col == 0 else 1.0
             ax.imshow(_tonemap(image, 1.0 / max(level, 1e-6)), extent=(-1, 1, -1, 1))
-            ax.set_title(f"{a.label}\n{what} (white = {level:.3g} W/(m^2 sr))", fontsize=7)
+            ax.set_title(f"{short_label(a.label)}\n{what} (white = {level:.3g} W/(m^2 sr))", fontsize=7)
             ax.set_xlabel("x [sphere radii]", fontsize=7)
             ax.set_ylabel("y [sphere radii]", fontsize=7)
             ax.tick_params(labelsize=6)
