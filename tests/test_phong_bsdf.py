@@ -417,3 +417,25 @@ def test_other_variants_render(variant):
     si.wavelengths = mi.Spectrum(550.0) if variant.endswith("spectral") else si.wavelengths
     value = np.array(bsdf.eval(mi.BSDFContext(), si, mi.Vector3f(0, 0, 1))).ravel()
     assert value[0] == pytest.approx(0.5 / math.pi + 0.2 * 12 / (2 * math.pi), rel=1e-5)
+
+
+def test_new_parameter_values_reuse_the_compiled_kernel():
+    """An optimiser changes k_d / k_s / n every step: that must not compile a new kernel."""
+    scene = sphere_scene({"type": "phong", "diffuse_reflectance": 0.5, "specular_reflectance": 0.2},
+                         {"type": "point", "position": [2, 2, 4], "intensity": 20.0}, spp=4, res=16,
+                         integrator="direct")
+    params = mi.traverse(scene)
+    dr.eval(mi.render(scene, seed=0))
+    dr.set_flag(dr.JitFlag.KernelHistory, True)
+    try:
+        for kd, ks, n in ((0.3, 0.4, 12.0), (0.6, 0.1, 80.0)):
+            dr.kernel_history()  # clears it
+            params["sphere.bsdf.diffuse_reflectance.value"] = kd
+            params["sphere.bsdf.specular_reflectance.value"] = ks
+            params["sphere.bsdf.exponent.value"] = n
+            params.update()
+            dr.eval(mi.render(scene, seed=0))
+            jit = [k for k in dr.kernel_history() if k["type"] == dr.KernelType.JIT]
+            assert jit and all(k["cache_hit"] for k in jit), jit
+    finally:
+        dr.set_flag(dr.JitFlag.KernelHistory, False)

@@ -111,9 +111,11 @@ def make_phong_bsdf_class():
                            f"phong: max(k_d) + max(k_s) = {kd_max + ks_max:.4g} > 1 violates energy "
                            f"conservation; scaling both by {scale:.4g} (set ensure_energy_conservation=false to keep them)")
                     self.m_warned = True
-            self.m_scale = mi.Float(scale)
+            # Opaque, not literals: new parameter values (an optimiser's steps) then reuse the
+            # compiled kernels instead of baking new constants into new ones.
+            self.m_scale = dr.opaque(mi.Float, scale)
             total = kd_mean + ks_mean
-            self.m_specular_weight = ks_mean / total if total > 0 else 0.5
+            self.m_specular_weight = dr.opaque(mi.Float, ks_mean / total if total > 0 else 0.5)
 
         def traverse(self, callback):
             flags = mi.ParamFlags.Differentiable
