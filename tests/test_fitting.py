@@ -150,8 +150,7 @@ def test_bad_lobe_and_grid_are_user_errors(grid):
 def test_image_space_fit_moves_towards_the_target_render():
     truth = fitting.PhongParams((0.6, 0.4, 0.2), (0.2, 0.2, 0.2), 30.0, "blinn")
     start = fitting.PhongParams((0.2, 0.2, 0.2), (0.2, 0.2, 0.2), 30.0, "blinn")
-    # Few iterations: the plugin's sampling weight is a Python float, so each new k_d/k_s
-    # compiles a new kernel (see the report); the diffuse colour still moves clearly.
+    # Few iterations keep the test fast; the diffuse colour still moves clearly.
     settings = fitting.ImageFitSettings(resolution=16, spp=4, reference_spp=64, iterations=10, learning_rate=0.04)
     result = fitting.image_space_fit(truth.plugin_dict(), start, settings, brdf_fit_params=start)
     # The red and green diffuse colour differ from the start, and are what the image shows most:
