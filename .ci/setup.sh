@@ -10,8 +10,12 @@ VENV=${VENV:-.venv}
 PYTHON=${PYTHON:-python3}
 
 have_new_llvm() {
-    ls /usr/lib/*/libLLVM-1[6-9]*.so* /usr/lib/*/libLLVM.so.1[6-9]* \
-       /usr/lib/*/libLLVM-2[0-9]*.so* /usr/lib/*/libLLVM.so.2[0-9]* >/dev/null 2>&1
+    local f
+    for f in /usr/lib/*/libLLVM-1[6-9]*.so* /usr/lib/*/libLLVM-2[0-9]*.so* \
+             /usr/lib/*/libLLVM.so.1[6-9]* /usr/lib/*/libLLVM.so.2[0-9]* /usr/lib/llvm-{1[6-9],2[0-9]}/lib/libLLVM*.so*; do
+        [ -e "$f" ] && return 0
+    done
+    return 1
 }
 
 if ! have_new_llvm; then
@@ -32,6 +36,10 @@ fi
 if [ ! -f "$VENV/.installed" ] || [ pyproject.toml -nt "$VENV/.installed" ]; then
     echo "setup: installing phongvsphys and its dependencies into $VENV"
     "$VENV/bin/python" -m pip install -q --upgrade pip >/dev/null 2>&1 || true
-    "$VENV/bin/python" -m pip install -q -e ".[test]" 2>&1 | grep -v "is ignored: it is neither" || true
+    if ! "$VENV/bin/python" -m pip install -q -e ".[test]" > "$VENV/pip-install.log" 2>&1; then
+        grep -v "is ignored: it is neither" "$VENV/pip-install.log" | tail -n 30
+        echo "setup: pip install failed (full log: $VENV/pip-install.log)"
+        exit 1
+    fi
     "$VENV/bin/python" -c "import phongvsphys" && touch "$VENV/.installed"
 fi
