@@ -1,20 +1,33 @@
 # The two commands of the README: `make report` and `make test`.
 VENV ?= .venv
 PY := $(VENV)/bin/python
+PVP := $(VENV)/bin/phongvsphys
+OUT ?= reports
+
+# BSDFs compared by the BRDF analysis of the report (phongvsphys analyze syntax).
+ANALYZE_BSDFS = 'diffuse:reflectance=0.5' \
+                'phong:exponent=50,lobe=phong' \
+                'phong:exponent=200,lobe=blinn' \
+                'roughconductor:distribution=beckmann,alpha=0.1,material=Au' \
+                'roughconductor:distribution=ggx,alpha=0.1,material=Au' \
+                'roughplastic:alpha=0.2,diffuse_reflectance=0.6/0.3/0.2'
 
 .PHONY: setup report test bench clean
 
 setup:
 	@bash .ci/setup.sh
 
+# BRDF analysis and fits first, so that the scene report's page includes them.
 report: setup
-	$(VENV)/bin/phongvsphys report
+	$(PVP) analyze $(ANALYZE_BSDFS) --out $(OUT)/analyze
+	$(PVP) fit --all --out $(OUT)/fit
+	$(PVP) report --out $(OUT)
 
 test: setup
 	$(PY) -m pytest -q
 
 bench: setup
-	$(VENV)/bin/phongvsphys bench
+	$(PVP) bench
 
 clean:
-	rm -rf reports/* $(VENV)
+	rm -rf $(OUT)/* $(VENV)

@@ -61,19 +61,44 @@ def _write_images(folder: Path, result) -> list[dict]:
     return entries
 
 
-def _extras(out_dir: Path) -> list[dict]:
-    """Links to other reports already under ``out_dir`` (BRDF analysis, fits)."""
-    found = []
-    for sub, title in (("analyze", "BRDF analysis figures"), ("fit", "Phong fitted to physical materials")):
-        folder = out_dir / sub
-        if folder.is_dir():
-            for name in ("index.html", "fit.md", "table.md", "summary.md"):
-                if (folder / name).is_file():
-                    found.append({"href": f"{sub}/{name}", "title": title})
-                    break
-            else:
-                found.append({"href": f"{sub}/", "title": title})
-    return found
+def _fmt_rgb(values) -> str:
+    return "/".join(f"{float(v):.3g}" for v in values)
+
+
+def _brdf_sections(out_dir: Path) -> dict:
+    """Figures of ``phongvsphys analyze`` and the table of ``phongvsphys fit --all``, if present.
+
+    Both commands write under the same output folder (``analyze/``, ``fit/``); the page
+    shows what they left there, so ``make report`` runs them first.
+    """
+    sections = {"analysis_figures": [], "fit_figures": [], "fit_rows": [], "image_fit": None, "fit_seconds": None}
+    analyze, fit = out_dir / "analyze", out_dir / "fit"
+    if analyze.is_dir():
+        sections["analysis_figures"] = [f"analyze/{p.name}" for p in sorted(analyze.glob("*.png"))]
+    if fit.is_dir():
+        sections["fit_figures"] = [f"fit/{p.name}" for p in sorted(fit.glob("*.png"))]
+        table = fit / "fit_table.json"
+        if table.is_file():
+            try:
+                data = json.loads(table.read_text())
+            except ValueError:
+                data = {}
+            for row in data.get("rows", []):
+                sections["fit_rows"].append({
+                    "target": row.get("target", ""), "lobe": row.get("lobe", ""),
+                    "kd": _fmt_rgb(row.get("fitted_diffuse", [])), "ks": _fmt_rgb(row.get("fitted_specular", [])),
+                    "n_fit": row.get("fitted_exponent", float("nan")),
+                    "n_analytic": row.get("analytic_exponent", float("nan")),
+                    "n_free": row.get("unconstrained_exponent", float("nan")),
+                    "err_fit": row.get("fit_relative_error", float("nan")),
+                    "err_analytic": row.get("analytic_relative_error", float("nan"))})
+            image_fit = data.get("image_fit")
+            if isinstance(image_fit, dict):
+                sections["image_fit"] = {k: image_fit.get(k) for k in
+                                         ("relative_rmse", "brdf_fit_relative_rmse", "noise_floor_relative_rmse",
+                                          "flip", "brdf_fit_flip", "target")}
+            sections["fit_seconds"] = data.get("seconds")
+    return sections
 
 
 def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", spp: int = 64,
@@ -129,7 +154,7 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", spp:
         data["seconds"] = time.perf_counter() - start
         data["comparison_names"] = [f"{t} vs {r}" for r, t, _ in harness.COMPARISONS]
         env = Environment(loader=PackageLoader("phongvsphys", "templates"), autoescape=select_autoescape(["html", "j2"]))
-        html = env.get_template("report.html.j2").render(**data, extras=_extras(out_dir), float=float)
+        html = env.get_template("report.html.j2").render(**data, **_brdf_sections(out_dir), float=float)
         (staging / "index.html").write_text(html, encoding="utf-8")
         (staging / "report.json").write_text(json.dumps(data, indent=1), encoding="utf-8")
         # Swap the finished files in; only now is anything the user had replaced.

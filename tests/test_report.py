@@ -157,3 +157,19 @@ def test_cli_report_runs(tmp_path):
                    "--hack-spp", "1")
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "index.html").is_file()
+
+
+def test_report_includes_brdf_analysis_and_fit_table_when_present(tmp_path):
+    out = tmp_path / "out"
+    (out / "analyze").mkdir(parents=True)
+    (out / "fit").mkdir()
+    mi.util.write_bitmap(str(out / "analyze" / "albedo.png"), np.zeros((4, 4, 3), dtype=np.float32), write_async=False)
+    row = {"target": "roughconductor(alpha=0.1)", "lobe": "blinn", "fitted_diffuse": [0.4] * 3,
+           "fitted_specular": [1.0] * 3, "fitted_exponent": 347.7, "analytic_exponent": 198.0,
+           "unconstrained_exponent": 196.7, "fit_relative_error": 0.71, "analytic_relative_error": 0.74}
+    (out / "fit" / "fit_table.json").write_text(json.dumps({"rows": [row], "seconds": 92.0}))
+    build_report([SPHERES], out, spp=2, width=16, height=16, hack_spp=1)
+    html = (out / "index.html").read_text()
+    assert 'src="analyze/albedo.png"' in html
+    assert "roughconductor(alpha=0.1)" in html and "347.7" in html and "198" in html
+    assert (out / "analyze" / "albedo.png").is_file()  # the report leaves other commands' output alone
