@@ -213,6 +213,17 @@ class _MaterialValues:
         self.lobe = material.lobe
 
 
+def _light_factor(light, incidence, attenuation_on, weight):
+    """``f_att spot weight``: attenuation (positional lights), spot falloff, sample weight,
+    and zero behind an area light's emitting side; shared by the lecture and OpenGL terms."""
+    factor = incidence.spot * weight
+    if attenuation_on:
+        factor = factor * model.distance_attenuation(incidence.distance, *[_scalar(c) for c in light.attenuation])
+    if incidence.cos_emitter is not None:
+        factor = dr.select(incidence.cos_emitter > 0.0, factor, 0.0)
+    return factor
+
+
 def _lecture_term(mat, light, normal, view, incidence, attenuation_on, weight):
     """``f_att spot (I_d k_d (N.L)+ + I_s k_s ((V.R)+)^n [N.L > 0])`` for one light."""
     n_dot_l = dr.dot(normal, incidence.to_light)
@@ -221,12 +232,7 @@ def _lecture_term(mat, light, normal, view, incidence, attenuation_on, weight):
     specular = dr.select(n_dot_l > 0.0, specular, 0.0)  # the lecture: no highlight from behind
     colour = (_colour(light.intensity) * mat.diffuse * model.lambert(normal, incidence.to_light)
               + _colour(light.specular) * mat.specular * specular)
-    factor = incidence.spot * weight
-    if attenuation_on:
-        factor = factor * model.distance_attenuation(incidence.distance, *[_scalar(c) for c in light.attenuation])
-    if incidence.cos_emitter is not None:
-        factor = dr.select(incidence.cos_emitter > 0.0, factor, 0.0)
-    return colour * factor
+    return colour * _light_factor(light, incidence, attenuation_on, weight)
 
 
 def _opengl_term(mat, light, normal, view, incidence, attenuation_on, weight, visible):
@@ -237,12 +243,7 @@ def _opengl_term(mat, light, normal, view, incidence, attenuation_on, weight, vi
     direct = (_colour(light.intensity) * mat.diffuse * model.lambert(normal, incidence.to_light)
               + _colour(light.specular) * mat.specular * specular)
     colour = _colour(light.ambient) * mat.ambient + _shadowed(direct, visible)
-    factor = incidence.spot * weight
-    if attenuation_on:
-        factor = factor * model.distance_attenuation(incidence.distance, *[_scalar(c) for c in light.attenuation])
-    if incidence.cos_emitter is not None:
-        factor = dr.select(incidence.cos_emitter > 0.0, factor, 0.0)
-    return colour * factor
+    return colour * _light_factor(light, incidence, attenuation_on, weight)
 
 
 def _physical_brdf_cos(mat, normal, view, to_light):
