@@ -43,7 +43,8 @@ to float precision; for area lights, to Monte Carlo noise, up to the evaluator's
 area quadrature. That quadrature uses the same ``area_samples`` points at every shading
 point, so penumbrae and glossy reflections of the light come out as steps rather than noise:
 in the test scene (soft shadows, exponents 20 and 60) the mean relative error against a
-converged Mitsuba image is about 1.2% with 64 points, 0.5% with 256, 0.35% with 1024.
+converged Mitsuba image is about 1.2% with 64 points, 0.5% with 256, 0.35% with 1024;
+hence the default of 256.
 """
 
 from __future__ import annotations
@@ -151,7 +152,7 @@ def _area_light(emitter, area_samples: int):
                      shape=AREA_SHAPE_CLASSES[shape.class_name()], samples=area_samples)
 
 
-def lights_from_scene(scene, area_samples: int = 64) -> list:
+def lights_from_scene(scene, area_samples: int = 256) -> list:
     """The scene's emitters as :mod:`phongvsphys.lights` values (see the module docstring).
 
     Parameter ``scene``: a loaded ``mi.Scene``. Parameter ``area_samples``: the number of
@@ -378,7 +379,7 @@ def _is_black(material) -> bool:
 
 
 def render_hack(scene, convention: str = "lecture", shadows: bool = False, spp: int = 1, seed: int = 0,
-                area_samples: int = 64) -> np.ndarray:
+                area_samples: int = 256) -> np.ndarray:
     """Render ``scene`` with the lecture's lighting model: an (H, W, 3) float32 image.
 
     Parameters:
