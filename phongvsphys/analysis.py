@@ -146,6 +146,18 @@ class DirectionalAlbedo:
     n_samples: int
 
 
+def _finite_weights(weights: np.ndarray, bsdf) -> np.ndarray:
+    """``weights`` unchanged, or a ``ValueError`` if ``bsdf.sample`` returned NaN or Inf anywhere.
+
+    A BSDF that produces non-finite sample weights is broken; hiding them as zeros would
+    make its albedo look plausible.
+    """
+    bad = int(np.count_nonzero(~np.isfinite(weights)))
+    if bad:
+        raise ValueError(f"{bsdf.class_name()}.sample() returned {bad} non-finite weights of {weights.size}")
+    return weights
+
+
 def _repeat_angles(theta_i, n_each):
     """Index arithmetic: entry ``k`` belongs to angle ``k // n_each`` (a gather, no Python loop)."""
     index = dr.arange(mi.UInt32, len(theta_i) * n_each) // n_each
@@ -167,8 +179,7 @@ def albedo_monte_carlo(bsdf, theta_i_deg, n_samples: int = 4096, seed: int = 0):
     wi = spherical_direction(_repeat_angles(theta_i, n_samples), mi.Float(0.0))
     si = local_interaction(wi)
     _, weight = bsdf.sample(mi.BSDFContext(), si, sampler.next_1d(), sampler.next_2d())
-    w = to_numpy_rgb(weight).reshape(len(theta_i), n_samples, 3)
-    w = np.where(np.isfinite(w), w, 0.0)
+    w = _finite_weights(to_numpy_rgb(weight), bsdf).reshape(len(theta_i), n_samples, 3)
     return w.mean(axis=1), w.std(axis=1, ddof=1) / math.sqrt(n_samples)
 
 
@@ -345,8 +356,8 @@ def lit_sphere(bsdf, resolution: int = 128, light_dir=(1.0, 1.0, 2.0), spp: int 
     sampler = mi.load_dict({"type": "independent"})
     sampler.seed(int(seed), res * res * spp)
     _, weight = bsdf.sample(mi.BSDFContext(), local_interaction(view_rep), sampler.next_1d(), sampler.next_2d())
-    w = to_numpy_rgb(weight).reshape(res * res, spp, 3)
-    env = np.where(np.isfinite(w), w, 0.0).mean(axis=1).reshape(res, res, 3)
+    w = _finite_weights(to_numpy_rgb(weight), bsdf).reshape(res * res, spp, 3)
+    env = w.mean(axis=1).reshape(res, res, 3)
     env[~inside] = np.nan
     return LitSphere(direct, env, tuple(float(c) for c in light), spp)
 

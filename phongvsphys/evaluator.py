@@ -238,8 +238,8 @@ def _lecture_term(mat, light, normal, view, incidence, attenuation_on, weight):
 def _opengl_term(mat, light, normal, view, incidence, attenuation_on, weight, visible):
     """``att spot (a_m a_i + (N.L)+ d_m d_i + f (N.H)+^s s_m s_i)``; shadows spare the ambient part."""
     n_dot_l = dr.dot(normal, incidence.to_light)
-    half = model.half_vector(incidence.to_light, view)
-    specular = dr.select(n_dot_l > 0.0, model.opengl_power(dr.dot(normal, half), mat.shininess), 0.0)  # f_i
+    n_dot_h = model.lobe_cosine("blinn", normal, incidence.to_light, view)  # OpenGL always uses H
+    specular = dr.select(n_dot_l > 0.0, model.opengl_power(n_dot_h, mat.shininess), 0.0)  # f_i
     direct = (_colour(light.intensity) * mat.diffuse * model.lambert(normal, incidence.to_light)
               + _colour(light.specular) * mat.specular * specular)
     colour = _colour(light.ambient) * mat.ambient + _shadowed(direct, visible)
@@ -262,7 +262,7 @@ def _physical_term(mat, light, normal, view, incidence, weight):
     brdf_cos = _physical_brdf_cos(mat, normal, view, incidence.to_light)
     if not incidence.positional:
         return brdf_cos * _colour(light.intensity)
-    inverse_square = dr.rcp(dr.maximum(dr.square(incidence.distance), 1e-30))
+    inverse_square = model.distance_attenuation(dr.maximum(incidence.distance, 1e-15), 0.0, 0.0, 1.0)
     geometry = incidence.spot * inverse_square
     if incidence.cos_emitter is not None:
         geometry = geometry * incidence.cos_emitter

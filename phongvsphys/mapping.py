@@ -13,7 +13,9 @@ own parameters). The fits of :mod:`phongvsphys.fitting` are compared against it.
 - Colour: a conductor's specular colour is its Fresnel reflectance at normal incidence,
   ``F0 = ((eta-1)^2 + k^2) / ((eta+1)^2 + k^2)``, times ``specular_reflectance``;
   a dielectric coat's is ``((eta-1)/(eta+1))^2``. ``roughplastic``'s diffuse colour is
-  taken as its ``diffuse_reflectance`` (its internal-scattering factor is ignored).
+  taken as its ``diffuse_reflectance``, ignoring the coat's Fresnel transmission and internal
+  scattering: that overstates Mitsuba's diffuse albedo by about 7% (0.465 measured at normal
+  incidence for ``diffuse_reflectance`` 0.5, ``nonlinear=false``).
 """
 
 from __future__ import annotations
@@ -95,6 +97,17 @@ def phong_equivalent(bsdf, lobe: str = "blinn", shape_name: str = "") -> PhongEq
     cls = bsdf.class_name()
     text = str(bsdf)
     where = f" on shape '{shape_name}'" if shape_name else ""
+    try:
+        return _phong_equivalent(params, cls, text, lobe)
+    except (KeyError, TypeError) as exc:
+        raise ValueError(f"BSDF '{bsdf.id() or cls}' of type {cls}{where} has a textured parameter "
+                         f"({exc}); only constant parameters have a Phong equivalent") from None
+    except ValueError as exc:
+        raise ValueError(f"BSDF '{bsdf.id() or cls}' of type {cls}{where}: {exc}") from None
+
+
+def _phong_equivalent(params, cls: str, text: str, lobe: str) -> PhongEquivalent:
+    """:func:`phong_equivalent` on a BSDF's traversed ``params``, class name and ``str()``."""
     if cls == "PhongBSDF" or text.startswith("PhongBSDF"):
         m = re.search(r"lobe=(\w+)", text)
         return PhongEquivalent(_rgb(params["diffuse_reflectance.value"]),
@@ -106,7 +119,10 @@ def phong_equivalent(bsdf, lobe: str = "blinn", shape_name: str = "") -> PhongEq
     if cls == "RoughConductor":
         alpha_u = float(np.mean(np.asarray(_param(params, "alpha.value", "alpha_u.value"))))
         alpha_v = float(np.mean(np.asarray(_param(params, "alpha.value", "alpha_v.value"))))
-        alpha = 0.5 * (alpha_u + alpha_v)
+        if not np.isclose(alpha_u, alpha_v, rtol=1e-6):
+            raise ValueError(f"anisotropic roughness (alpha_u = {alpha_u:g}, alpha_v = {alpha_v:g}) "
+                             f"has no isotropic Phong equivalent")
+        alpha = alpha_u
         f0 = conductor_f0(np.asarray(_rgb(params["eta.value"])), np.asarray(_rgb(params["k.value"])))
         tint = np.asarray(_rgb(_param(params, "specular_reflectance.value", default=1.0)))
         return PhongEquivalent((0.0, 0.0, 0.0), _rgb(f0 * tint),
@@ -118,8 +134,7 @@ def phong_equivalent(bsdf, lobe: str = "blinn", shape_name: str = "") -> PhongEq
         f0 = float(dielectric_f0(eta))
         return PhongEquivalent(_rgb(params["diffuse_reflectance.value"]), _rgb(f0 * tint),
                                float(phong_exponent_from_alpha(alpha, lobe)), lobe)
-    raise ValueError(f"no Phong equivalent for BSDF '{bsdf.id() or cls}' of type {cls}{where}; "
-                     f"supported: phong, diffuse, roughconductor, roughplastic")
+    raise ValueError("no Phong equivalent; supported: phong, diffuse, roughconductor, roughplastic")
 
 
 def alpha_from_phong_exponent(exponent, lobe="blinn"):

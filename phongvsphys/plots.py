@@ -17,6 +17,8 @@ matplotlib.use("Agg")  # files only, no display (and safe in tests / on servers)
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .mapping import phong_exponent_from_alpha  # noqa: E402
+
 #: Dynamic range of the log-scale polar plots, in decades below the largest value.
 LOG_DECADES = 4
 
@@ -285,8 +287,8 @@ def plot_exponent_vs_alpha(rows, stem) -> list[Path]:
             alpha = np.array([r["alpha"] for r in sel])
             ax.loglog(alpha, [r["fitted_exponent"] for r in sel], "o-", color=color, label=f"fit, {dist}")
         alpha = np.geomspace(0.04, 0.6, 50)
-        analytic = 2.0 / alpha ** 2 - 2.0
-        ax.loglog(alpha, analytic if lobe == "blinn" else analytic / 4.0, "k--",
+        analytic = phong_exponent_from_alpha(alpha, lobe)
+        ax.loglog(alpha, analytic, "k--",
                   label="2/alpha^2 - 2" if lobe == "blinn" else "(2/alpha^2 - 2)/4")
         ax.set_xlabel("microfacet roughness alpha [dimensionless]")
         ax.set_ylabel("exponent n [dimensionless]")

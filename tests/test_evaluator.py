@@ -435,10 +435,12 @@ def test_physical_constant_environment_is_its_unoccluded_response():
             pytest.approx([2.0 * (kd + ks)] * 3, rel=1e-3)
         # From below the surface: nothing (one-sided BSDF).
         assert np.all(shade(p, n, (0, 0, -2), material, [AmbientLight(2.0)], "physical") == 0.0)
-    # At 60 degrees, the mirror lobe with n = 1000 loses no energy under the horizon: albedo ~ cos 60.
+    # At 60 degrees the mirror lobe with n = 1000 loses nothing under the horizon, so its albedo
+    # is (n+2)/(2 pi) int cos^n(a) (N.L) dL = E_lobe[(N.L)] (n+2)/(n+1) = cos 60 exactly:
+    # the lobe's mean of cos a, (n+1)/(n+2), cancels the normalisation's ratio.
     material = Material(0.0, 0.0, 1.0, 1000.0)
     grazing = shade(p, n, (math.sqrt(3), 0, 1), material, [AmbientLight(1.0)], "physical")[0, 0]
-    assert grazing == pytest.approx(0.5 * 1002 / 1001, rel=2e-3)
+    assert grazing == pytest.approx(0.5, rel=2e-4)
 
 
 @pytest.mark.parametrize("lobe", ["phong", "blinn"])

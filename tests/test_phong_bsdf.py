@@ -125,6 +125,12 @@ def test_component_masks_select_lobes():
     si_n = interaction(mi.Vector3f(*[dr.full(mi.Float, c, 1000) for c in local_dir(30)]))
     bs, w = bsdf.sample(diffuse_ctx, si_n, rng.next_float32(), mi.Point2f(rng.next_float32(), rng.next_float32()))
     assert dr.all(bs.sampled_component == 1)
+    # Glossy only: component 0, and the weight is the glossy lobe alone over its own pdf.
+    bs, w = bsdf.sample(glossy_ctx, si_n, rng.next_float32(), mi.Point2f(rng.next_float32(), rng.next_float32()))
+    valid = bs.pdf > 0
+    assert dr.count(valid) > 500 and dr.all(bs.sampled_component == 0)
+    expected = bsdf.eval(glossy_ctx, si_n, bs.wo) / dr.select(valid, bsdf.pdf(glossy_ctx, si_n, bs.wo), 1.0)
+    assert dr.allclose(dr.select(valid, w, 0.0), dr.select(valid, expected, 0.0), rtol=1e-4, atol=1e-6)
 
 
 def test_matches_modified_phong_formula():
@@ -242,6 +248,19 @@ def test_raw_lecture_lobe_is_not_energy_conserving():
     assert high_quad.max() < 0.05
 
 
+def test_energy_conservation_is_per_channel_as_in_mitsuba_06():
+    """Mitsuba 0.6 scales when some channel has k_d + k_s > 1, not when max(k_d) + max(k_s) > 1."""
+    rgb = lambda *v: {"type": "rgb", "value": list(v)}  # noqa: E731
+    kept = phong(diffuse_reflectance=rgb(0.9, 0.1, 0.1), specular_reflectance=rgb(0.1, 0.9, 0.1), exponent=1.0)
+    wi, wo = mi.Vector3f(0, 0, 1), mi.Vector3f(0.6, 0, 0.8)
+    expected = (np.array([0.9, 0.1, 0.1]) / math.pi + np.array([0.1, 0.9, 0.1]) * 3 / (2 * math.pi) * 0.8) * 0.8
+    assert np.allclose(np.array(kept.eval(mi.BSDFContext(), interaction(wi), wo)).ravel(), expected, rtol=1e-5)
+    scaled = phong(diffuse_reflectance=rgb(0.9, 0.1, 0.1), specular_reflectance=rgb(0.3, 0.9, 0.1), exponent=1.0)
+    expected_scaled = (np.array([0.9, 0.1, 0.1]) / math.pi + np.array([0.3, 0.9, 0.1]) * 3 / (2 * math.pi) * 0.8) * 0.8
+    assert np.allclose(np.array(scaled.eval(mi.BSDFContext(), interaction(wi), wo)).ravel(),
+                       expected_scaled * 0.99 / 1.2, rtol=1e-5)
+
+
 def test_energy_conservation_scales_parameters():
     bsdf = phong(diffuse_reflectance=0.8, specular_reflectance=0.6, exponent=10.0)
     wi = mi.Vector3f(0, 0, 1)
@@ -280,6 +299,21 @@ def test_white_furnace():
     assert abs(img.mean() - 1.0) < 5e-3
     assert np.abs(img - 1.0).max() < 0.15
     assert np.all(np.isfinite(img))
+
+
+def test_white_furnace_with_specular_lobe():
+    """k_d + k_s = 1: no pixel exceeds 1, and where the view meets the sphere head-on, where the
+    normalised mirror lobe loses nothing under the horizon, the sphere is exactly 1."""
+    res = 33
+    scene = sphere_scene({"type": "phong", "diffuse_reflectance": 0.4, "specular_reflectance": 0.6,
+                          "exponent": 20.0}, {"type": "constant", "radiance": 1.0}, spp=512, res=res)
+    img = np.array(mi.render(scene, seed=3))[..., 0]
+    assert np.all(np.isfinite(img))
+    assert img.max() < 1.0 + 0.05
+    centre = img[res // 2 - 1:res // 2 + 2, res // 2 - 1:res // 2 + 2].mean()
+    assert centre == pytest.approx(1.0, abs=0.02)
+    # Towards the silhouette (grazing views) the lobe loses energy: the rim is darker.
+    assert img[res // 2, res // 2 - 9] < centre - 0.02 or img[res // 2, 3] < centre
 
 
 def _render_pair(bsdf_a, bsdf_b, spp=256):

@@ -102,20 +102,33 @@ def make_phong_bsdf_class():
                 raise ValueError(f"phong: parameter 'exponent' must be finite and >= 0, got {n_mean}")
 
             # Mitsuba 0.6: if max(k_d + k_s) > 1, warn once and scale both down to 0.99.
+            peak = self._peak_reflectance(kd_max, ks_max)
             scale = 1.0
             # (The 1e-6 keeps k_d + k_s = 1, rounded up in float32, from counting as a violation.)
-            if self.m_ensure_energy and kd_max + ks_max > 1.0 + 1e-6:
-                scale = 0.99 / (kd_max + ks_max)
+            if self.m_ensure_energy and peak > 1.0 + 1e-6:
+                scale = 0.99 / peak
                 if not self.m_warned:
                     mi.Log(mi.LogLevel.Warn,
-                           f"phong: max(k_d) + max(k_s) = {kd_max + ks_max:.4g} > 1 violates energy "
-                           f"conservation; scaling both by {scale:.4g} (set ensure_energy_conservation=false to keep them)")
+                           f"phong: max(k_d + k_s) = {peak:.4g} > 1 violates energy conservation; "
+                           f"scaling both by {scale:.4g} (set ensure_energy_conservation=false to keep them)")
                     self.m_warned = True
             # Opaque, not literals: new parameter values (an optimiser's steps) then reuse the
             # compiled kernels instead of baking new constants into new ones.
             self.m_scale = dr.opaque(mi.Float, scale)
             total = kd_mean + ks_mean
             self.m_specular_weight = dr.opaque(mi.Float, ks_mean / total if total > 0 else 0.5)
+
+        def _peak_reflectance(self, kd_max, ks_max):
+            """``max over channels of (k_d + k_s)``, as Mitsuba 0.6 bounds it.
+
+            Exact for constant colours (RGB and mono variants); for textures, or spectra,
+            whose channels cannot be paired up, ``max(k_d) + max(k_s)`` bounds it from above.
+            """
+            if mi.is_spectral or self.m_diffuse.is_spatially_varying() or self.m_specular.is_spatially_varying():
+                return kd_max + ks_max
+            si = dr.zeros(mi.SurfaceInteraction3f)
+            total = np.asarray(dr.detach(self.m_diffuse.eval(si) + self.m_specular.eval(si)), dtype=np.float64)
+            return float(total.max())
 
         def traverse(self, callback):
             flags = mi.ParamFlags.Differentiable
@@ -166,7 +179,7 @@ def make_phong_bsdf_class():
                 pdf += w_s * lobe_pdf
             if has_diffuse:
                 value += self.m_diffuse.eval(si, active) * model.diffuse_brdf()
-                pdf += (1.0 - w_s) * cos_o * model.INV_PI
+                pdf += (1.0 - w_s) * mi.warp.square_to_cosine_hemisphere_pdf(wo)
             value = value * (self.m_scale * cos_o)
             return (dr.select(active, value, 0.0), dr.select(active, pdf, 0.0))
 
