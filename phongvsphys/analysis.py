@@ -62,7 +62,10 @@ def eval_cosine(bsdf, wi, wo, ctx=None):
     ``ctx`` a ``mi.BSDFContext`` (default: all components, radiance transport).
     """
     ctx = mi.BSDFContext() if ctx is None else ctx
-    return bsdf.eval(ctx, local_interaction(wi), wo)
+    value = bsdf.eval(ctx, local_interaction(wi), wo)
+    # A delta BSDF (smooth conductor, ...) evaluates to a literal 0 of width 1: give it the
+    # width of the query so that every caller can reshape it.
+    return value + dr.zeros(mi.Spectrum, dr.width(wo)) if dr.width(value) != dr.width(wo) else value
 
 
 def eval_brdf(bsdf, wi, wo, ctx=None):

@@ -90,9 +90,11 @@ def _cache_key(library: str | None) -> str:
 
 def _load_cache() -> dict:
     try:
-        return json.loads(_cache_file().read_text())
+        cache = json.loads(_cache_file().read_text())
     except (OSError, ValueError):
         return {}
+    # A damaged or foreign file only costs a re-probe.
+    return {k: v for k, v in cache.items() if isinstance(v, bool)} if isinstance(cache, dict) else {}
 
 
 def _store_cache(cache: dict) -> None:
@@ -232,7 +234,8 @@ def set_variant(name: str | None = None) -> str:
     registered once per variant.
 
     Raises ``ValueError`` for an unknown variant (listing the available ones) and
-    ``RuntimeError`` for an LLVM variant on a machine whose libLLVM would abort drjit.
+    :class:`~phongvsphys.errors.VariantUnavailableError` (a ``RuntimeError``) for an LLVM
+    variant on a machine whose libLLVM would abort drjit, or a CUDA one without a GPU.
     """
     import mitsuba as mi
     if name is None:
@@ -240,13 +243,53 @@ def set_variant(name: str | None = None) -> str:
     available = list(mi.variants())
     if name not in available:
         raise ValueError(f"unknown Mitsuba variant {name!r}; available: {', '.join(available)}")
+    from .errors import VariantUnavailableError
     if name.startswith("llvm_") and not llvm_status().usable:
-        raise RuntimeError(f"variant {name!r} needs drjit's LLVM backend: {llvm_status().reason}")
+        raise VariantUnavailableError(f"variant {name!r} needs drjit's LLVM backend: {llvm_status().reason}")
     if name.startswith("cuda_") and not cuda_available():
-        raise RuntimeError(f"variant {name!r} needs a CUDA GPU, and drjit found none")
+        raise VariantUnavailableError(f"variant {name!r} needs a CUDA GPU, and drjit found none")
     mi.set_variant(name)
     if name not in _registered:
         from .plugins import register_all
         register_all()
         _registered.add(name)
     return name
+
+
+#: Variants of the vectorised tools (evaluator, hack, analysis, fits, benchmark, report):
+#: they shade whole arrays at once, in RGB, and the fits differentiate.
+TOOL_VARIANTS = ("llvm_ad_rgb", "cuda_ad_rgb")
+
+
+def is_tool_variant(name: str | None) -> bool:
+    """Whether ``name`` is a JIT RGB variant (``llvm_*_rgb`` or ``cuda_*_rgb``)."""
+    return bool(name) and name.split("_")[0] in ("llvm", "cuda") and name.endswith("_rgb")
+
+
+def set_tool_variant(name: str | None = None) -> str:
+    """:func:`set_variant` for the command-line tools: ``name`` or the default must be a JIT
+    RGB variant with AD (:data:`TOOL_VARIANTS`); otherwise a one-line
+    :class:`~phongvsphys.errors.VariantUnavailableError` says why (e.g. no working libLLVM).
+    The ``phong`` plugin itself works in every variant; only the vectorised tools need this.
+    """
+    from .errors import VariantUnavailableError
+    chosen = name or default_variant(warn=False)
+    if chosen not in TOOL_VARIANTS:
+        why = f": {llvm_status().reason}" if chosen.startswith("scalar") and not llvm_status().usable else ""
+        raise VariantUnavailableError(f"phongvsphys's tools need one of {', '.join(TOOL_VARIANTS)}, "
+                                      f"not {chosen!r}{why}")
+    return set_variant(chosen)
+
+
+def require_tool_variant(what: str) -> str:
+    """The active variant if the vectorised tool ``what`` can run in it (activating the default
+    tool variant when none is active); else a ``VariantUnavailableError`` naming ``what``."""
+    import mitsuba as mi
+    from .errors import VariantUnavailableError
+    active = mi.variant()
+    if active is None:
+        return set_tool_variant()
+    if not is_tool_variant(active):
+        raise VariantUnavailableError(f"{what} needs an llvm_*_rgb or cuda_*_rgb variant, not the active "
+                                      f"{active!r}; call phongvsphys.set_variant('llvm_ad_rgb') first")
+    return active

@@ -125,8 +125,8 @@ def run_benchmark(pixels: int = 1_000_000, lights: int = 8, repeats: int = 5, nu
                         ("numpy_repeats", numpy_repeats)):
         if int(value) != value or value < 1:
             raise UserError(f"{name} must be an integer >= 1, got {value!r}")
-    from . import set_variant
-    variant = set_variant(variant)
+    from .backend import set_tool_variant
+    variant = set_tool_variant(variant)
     import drjit as dr
     import mitsuba as mi
 

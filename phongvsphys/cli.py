@@ -27,24 +27,40 @@ for _module in COMMAND_MODULES:
     _module.register(app)
 
 
+def _one_line(message: str) -> str:
+    """``message`` on one line. Mitsuba wraps an exception raised inside a Python plugin in its
+    own, traceback included: keep Mitsuba's context and the final exception line only."""
+    if "Traceback (most recent call last)" in message:
+        head, _, tail = message.partition("Traceback (most recent call last)")
+        last = [line for line in tail.strip().splitlines() if line.strip()][-1:]
+        message = head.rstrip(" :") + (": " + last[0].strip() if last else "")
+    return " ".join(message.split())
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status.
 
-    Typer reports usage errors itself (exit status 2); errors in the user's input that a
-    command raises (``ValueError``, missing files) become one line on stderr, status 2.
+    Usage errors (unknown option, value out of range) and errors in the user's input that
+    a command raises (``ValueError``, file errors) print one line on stderr, status 2.
     """
+    from typer.exceptions import Abort, Exit, TyperException
+
     try:
-        app(args=argv, prog_name="phongvsphys")
+        status = app(args=argv, prog_name="phongvsphys", standalone_mode=False)
+    except Exit as exc:
+        return int(exc.exit_code)
     except SystemExit as exc:
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
-    except (ValueError, FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError) as exc:
-        message = " ".join(str(exc).split())  # one line, whatever the exception held
-        print(f"phongvsphys: error: {message}", file=sys.stderr)
+    except TyperException as exc:  # usage errors: bad option values, unknown commands
+        print(f"phongvsphys: error: {_one_line(exc.format_message())} (see 'phongvsphys --help')", file=sys.stderr)
+        return int(getattr(exc, "exit_code", 2) or 2)
+    except (ValueError, OSError) as exc:
+        print(f"phongvsphys: error: {_one_line(str(exc))}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, Abort):
         print("phongvsphys: interrupted", file=sys.stderr)
         return 130
-    return 0
+    return status if isinstance(status, int) else 0
 
 
 if __name__ == "__main__":

@@ -82,6 +82,11 @@ def _to_array3(value, kind, name, count=None):
         array = np.asarray(value, dtype=np.float32)
         if array.ndim != 2 or array.shape[1] != 3:
             raise ValueError(f"{name} must be an (N, 3) array, got shape {array.shape}")
+        if array.shape[0] == 0:
+            raise ValueError(f"{name} must hold at least one point, got shape {array.shape}")
+        if name == "position" and not np.all(np.isfinite(array)):
+            bad = int(np.count_nonzero(~np.isfinite(array).all(axis=1)))
+            raise ValueError(f"position must be finite; {bad} of {array.shape[0]} points hold NaN or Inf")
         result = kind(np.ascontiguousarray(array.T))
     if count is not None and dr.width(result) != count:
         raise ValueError(f"{name} must have {count} entries like position, got {dr.width(result)}")
@@ -110,6 +115,8 @@ def _check_inputs(material, lights, convention):
         raise ValueError(f"material must be a phongvsphys.lights.Material, got {type(material).__name__}")
     if isinstance(lights, LIGHT_TYPES):
         lights = [lights]
+    if lights is None or isinstance(lights, (str, bytes)) or not hasattr(lights, "__iter__"):
+        raise ValueError(f"lights must be a light or a list of lights, got {type(lights).__name__}")
     lights = list(lights)
     for index, light in enumerate(lights):
         if not isinstance(light, LIGHT_TYPES):
@@ -368,9 +375,8 @@ def shade(position, normal, eye, material, lights, convention="lecture", visibil
     rescaled values here to match it.
     """
     lights = _check_inputs(material, lights, convention)
-    if mi.variant() is None:
-        from .backend import set_variant
-        set_variant()
+    from .backend import require_tool_variant
+    require_tool_variant("shade()")
     numpy_in = not dr.is_array_v(position)
     points = _to_array3(position, mi.Point3f, "position")
     count = dr.width(points)

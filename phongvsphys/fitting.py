@@ -70,12 +70,20 @@ class FitGrid:
         return int(self.theta_v.size)
 
 
+#: Largest fit grid accepted (direction pairs); the default 30x60x120 has 216,000.
+MAX_GRID_POINTS = 20_000_000
+
+
 def make_grid(n_theta_v: int = 30, n_theta_l: int = 60, n_phi_l: int = 120,
               max_theta_deg: float = MAX_THETA_DEG) -> FitGrid:
     """The fit grid: ``n_theta_v`` x ``n_theta_l`` x ``n_phi_l`` midpoints, polar angles up to ``max_theta_deg``."""
     for name, value in (("n_theta_v", n_theta_v), ("n_theta_l", n_theta_l), ("n_phi_l", n_phi_l)):
         if int(value) < 1:
             raise UserError(f"fit grid: '{name}' must be >= 1, got {value}")
+    points = int(n_theta_v) * int(n_theta_l) * int(n_phi_l)
+    if points > MAX_GRID_POINTS:
+        raise UserError(f"fit grid: {n_theta_v}x{n_theta_l}x{n_phi_l} = {points} direction pairs is more "
+                        f"than {MAX_GRID_POINTS} (the memory of a fit grows with it)")
     if not 0.0 < max_theta_deg <= 90.0:
         raise UserError(f"fit grid: 'max_theta_deg' must be in (0, 90], got {max_theta_deg}")
     t_max = math.radians(max_theta_deg)

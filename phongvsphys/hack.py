@@ -87,9 +87,17 @@ def load_scene(scene, **parameters):
         return scene
     if isinstance(scene, (str, os.PathLike)):
         path = os.fspath(scene)
+        if os.path.isdir(path):
+            raise IsADirectoryError(f"scene path is a folder, not a Mitsuba XML file: {path}")
         if not os.path.isfile(path):
             raise FileNotFoundError(f"scene file not found: {path}")
-        return mi.load_file(path, **parameters)
+        try:
+            loaded = mi.load_file(path, **parameters)
+        except RuntimeError as exc:  # Mitsuba's parser errors: bad XML, unknown plugins, ...
+            raise ValueError(f"cannot load scene {path}: {exc}") from None
+        if not isinstance(loaded, mi.Scene):
+            raise ValueError(f"{path} holds a {loaded.class_name()}, not a <scene>")
+        return loaded
     raise ValueError(f"scene must be a path to a Mitsuba XML file or a loaded mi.Scene, got {scene!r}")
 
 
@@ -400,8 +408,10 @@ def render_hack(scene, convention: str = "lecture", shadows: bool = False, spp: 
     import drjit as dr
     import mitsuba as mi
 
+    from .backend import require_tool_variant
     from .evaluator import shade
 
+    require_tool_variant("render_hack()")
     if convention not in CONVENTIONS:
         raise ValueError(f"convention must be one of {CONVENTIONS}, got {convention!r}")
     spp, seed = _check_count(spp, "spp"), _check_seed(seed)

@@ -68,8 +68,15 @@ class SceneResult:
 
 def scene_defaults(path: str) -> dict:
     """The ``<default name=... value=...>`` entries of a Mitsuba XML file."""
-    root = ET.parse(path).getroot()
-    return {d.get("name"): d.get("value") for d in root.iter("default")}
+    return {d.get("name"): d.get("value") for d in _parse_xml(path).getroot().iter("default")}
+
+
+def _parse_xml(path: str) -> ET.ElementTree:
+    """``ET.parse`` with a one-line ``ValueError`` for a file that is not well-formed XML."""
+    try:
+        return ET.parse(path)
+    except ET.ParseError as exc:
+        raise ValueError(f"{path} is not a well-formed XML file: {exc}") from None
 
 
 def _overrides(path: str, width: int | None, height: int | None, spp: int | None) -> dict:
@@ -77,6 +84,14 @@ def _overrides(path: str, width: int | None, height: int | None, spp: int | None
     defaults = scene_defaults(path)
     wanted = {"width": width, "height": height, "spp": spp}
     return {k: str(v) for k, v in wanted.items() if v is not None and k in defaults}
+
+
+def ignored_overrides(path: str, width: int | None, height: int | None, spp: int | None) -> list[str]:
+    """One line per requested override that the file cannot take (it has no such ``<default>``)."""
+    defaults = scene_defaults(path)
+    wanted = {"width": width, "height": height, "spp": spp}
+    return [f"{os.path.basename(path)} has no <default name=\"{k}\">: its own {k} is used, not {v}"
+            for k, v in wanted.items() if v is not None and k not in defaults]
 
 
 def _dict_to_xml(name: str | None, value) -> ET.Element:
@@ -110,8 +125,7 @@ def physically_based_xml(path: str, **parameters) -> str:
     """
     import mitsuba as mi
 
-    tree = ET.parse(path)
-    root = tree.getroot()
+    root = _parse_xml(path).getroot()
     values = {**{d.get("name"): d.get("value") for d in root.iter("default")},
               **{k: str(v) for k, v in parameters.items()}}
     parents = {child: parent for parent in root.iter() for child in parent}
@@ -160,7 +174,7 @@ def render_scene(path: str, width: int | None = 96, height: int | None = 96, spp
     """
     import mitsuba as mi
 
-    from .hack import render_hack
+    from .hack import load_scene, render_hack
 
     if not os.path.isfile(path):
         raise FileNotFoundError(f"scene file not found: {path}")
@@ -172,7 +186,7 @@ def render_scene(path: str, width: int | None = 96, height: int | None = 96, spp
     result = SceneResult(os.path.splitext(os.path.basename(path))[0], path)
     scene = None
     if any(r != "physical_path" for r in chosen):
-        scene = _load(mi.load_file, path, f"scene {path}", **params)
+        scene = load_scene(path, **params)
 
     def as_array(image):
         return np.asarray(image, dtype=np.float32)[..., :3]

@@ -27,13 +27,35 @@ def _check_pair(reference: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, np
     return np.maximum(reference, 0.0), np.maximum(test, 0.0)
 
 
+#: Luminance below which an image counts as black for HDR-FLIP (see :func:`flip`).
+BLACK_LUMINANCE = 1e-10
+
+
+def _luminance(rgb: np.ndarray) -> np.ndarray:
+    return rgb @ np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)
+
+
 def flip(reference: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, float]:
-    """HDR-FLIP error map (0 = identical .. 1) and its mean, at the default 67 pixels per degree."""
+    """HDR-FLIP error map (0 = identical .. 1) and its mean, at the default 67 pixels per degree.
+
+    HDR-FLIP derives its exposure range from the reference's luminance, and the library
+    aborts the whole process (a C++ ``terminate``) when the reference is black. So: two
+    black images are identical (0); a black reference against a lit test takes its
+    exposure range from the test image.
+    """
     import flip_evaluator
 
     reference, test = _check_pair(reference, test)
-    error_map, mean, _ = flip_evaluator.evaluate(np.ascontiguousarray(reference), np.ascontiguousarray(test),
-                                                 "HDR", applyMagma=False)
+    ref_black = float(_luminance(reference).max()) <= BLACK_LUMINANCE
+    test_black = float(_luminance(test).max()) <= BLACK_LUMINANCE
+    if ref_black and test_black:
+        return np.zeros(reference.shape[:2], dtype=np.float32), 0.0
+    reference, test = np.ascontiguousarray(reference), np.ascontiguousarray(test)
+    parameters = {}
+    if ref_black:
+        _, _, used = flip_evaluator.evaluate(test, test, "HDR", applyMagma=False)
+        parameters = {k: used[k] for k in ("startExposure", "stopExposure", "numExposures") if k in used}
+    error_map, mean, _ = flip_evaluator.evaluate(reference, test, "HDR", applyMagma=False, parameters=parameters)
     error_map = np.asarray(error_map, dtype=np.float32)
     if error_map.ndim == 3:
         error_map = error_map[..., 0]
@@ -57,7 +79,7 @@ def ciede2000(reference: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, floa
     import colour
 
     reference, test = _check_pair(reference, test)
-    luminance = reference @ np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)
+    luminance = _luminance(reference)
     white = float(np.percentile(luminance, 99.0))
     white = white if white > 0 else 1.0
     delta = colour.delta_E(_lab(reference, white), _lab(test, white), method="CIE 2000")

@@ -9,22 +9,22 @@ writes, under the output folder::
     SCENE/RENDERER.png      sRGB preview (mi.util.write_bitmap)
     SCENE/REF__TEST.png     FLIP and CIEDE2000 maps of one comparison (matplotlib)
 
-The folder is written next to the target first and swapped in at the end, so an
-interrupted or failed run leaves the previous report as it was.
+The files are built in a staging folder and moved in at the end
+(:func:`phongvsphys.output.staged_folder`), so an interrupted or failed run leaves the
+previous report as it was.
 """
 
 from __future__ import annotations
 
 import json
 import os
-import shutil
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
 from . import harness
+from .output import check_output_folder, staged_folder
 
 
 def _save_error_figure(path: Path, comparison, cause: str) -> None:
@@ -125,17 +125,26 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", spp:
     for name, value in (("spp", spp), ("hack_spp", hack_spp)):
         if int(value) < 1:
             raise ValueError(f"{name} must be >= 1, got {value}")
-    out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise NotADirectoryError(f"report output is not a folder: {out_dir}")
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = check_output_folder(out_dir)
     start = time.perf_counter()
-    staging = Path(tempfile.mkdtemp(prefix=".report-", dir=out_dir))
-    try:
+    names: set[str] = set()
+    with staged_folder(out_dir) as staging:
         data = {"version": __version__, "mitsuba_version": mi.__version__, "variant": mi.variant(),
                 "spp": spp, "renderers": harness.RENDERERS, "scenes": []}
         for path in scenes:
-            result = harness.render_scene(path, width=width, height=height, spp=spp, hack_spp=hack_spp, seed=seed)
+            try:
+                result = harness.render_scene(path, width=width, height=height, spp=spp, hack_spp=hack_spp,
+                                              seed=seed)
+            except ValueError as exc:  # say which scene, once
+                raise ValueError(str(exc) if path in str(exc) else f"{path}: {exc}") from None
+            for note in harness.ignored_overrides(path, width=width, height=height, spp=spp):
+                if progress:
+                    progress(f"note: {note}")
+            # Two scenes of the same file name (from different folders) get distinct folders.
+            base, k = result.name, 2
+            while result.name in names:
+                result.name, k = f"{base}-{k}", k + 1
+            names.add(result.name)
             folder = staging / result.name
             folder.mkdir()
             scene_data = {"name": result.name, "path": path, "images": _write_images(folder, result),
@@ -157,14 +166,4 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", spp:
         html = env.get_template("report.html.j2").render(**data, **_brdf_sections(out_dir), float=float)
         (staging / "index.html").write_text(html, encoding="utf-8")
         (staging / "report.json").write_text(json.dumps(data, indent=1), encoding="utf-8")
-        # Swap the finished files in; only now is anything the user had replaced.
-        for item in staging.iterdir():
-            target = out_dir / item.name
-            if target.is_dir() and not target.is_symlink():
-                shutil.rmtree(target)
-            elif target.exists():
-                target.unlink()
-            os.replace(item, target)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
     return data

@@ -70,13 +70,13 @@ def test_fit_all_writes_table_and_figures(tmp_path, capsys):
     (["analyze", "velvet:alpha=0.1"], "unknown BSDF type 'velvet'"),
     (["analyze", "diffuse:reflectance=abc"], "'reflectance' must be a number"),
     (["analyze", "missing_file.xml"], "no such file"),
-    (["analyze", "diffuse", "--samples", "1"], "'--samples' must be >= 2"),
+    (["analyze", "diffuse", "--samples", "1"], "'--samples'"),
     (["fit"], "give a TARGET"),
     (["fit", "diffuse", "--all"], "either TARGET or --all"),
     (["fit", "roughconductor:alpha=0.1", "--lobe", "torrance"], "'--lobe' must be one of"),
     (["fit", "roughconductor:alpha=0.1", "--grid", "3x3"], "'--grid'"),
     (["fit", "roughconductor:alpha=-1"], "'alpha' must be > 0"),
-    (["fit", "roughconductor:alpha=0.1", "--iterations", "0"], "'iterations' must be >= 1"),
+    (["fit", "roughconductor:alpha=0.1", "--iterations", "0"], "'--iterations'"),
     (["fit", "--all", "--xml", "x.xml"], "--xml and --json are for one TARGET"),
 ])
 def test_bad_input_exits_2_with_one_line_and_no_traceback(argv, fragment, capsys):

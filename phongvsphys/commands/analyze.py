@@ -18,6 +18,7 @@ from typing import List, Optional
 import typer
 
 from ..errors import UserError
+from ..output import check_output_folder, staged_folder
 
 
 def slug(text: str) -> str:
@@ -42,7 +43,7 @@ def run_analyze(specs: list[str], out: Path, quick: bool = False, samples: int |
     if samples is not None and samples < 2:
         raise UserError(f"analyze: '--samples' must be >= 2, got {samples}")
     parsed = [bsdf_spec.parse_bsdf_spec(s) for s in specs]  # all syntax errors before any work
-    phongvsphys.set_variant(variant)
+    phongvsphys.backend.set_tool_variant(variant)
     import numpy as np
 
     from .. import analysis, plots
@@ -50,18 +51,19 @@ def run_analyze(specs: list[str], out: Path, quick: bool = False, samples: int |
     sizes = analysis.AnalysisSizes.tiny() if quick else analysis.AnalysisSizes()
     if samples is not None:
         sizes.albedo_samples = int(samples)
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_output_folder(out)
     started = time.perf_counter()
     results = []
-    for index, spec in enumerate(parsed):
-        result = analysis.analyze_bsdf(spec.load(), spec.label, sizes, seed)
-        np.savez_compressed(out / f"{index:02d}_{slug(spec.label)}.npz", **analysis.analysis_to_arrays(result))
-        results.append(result)
-    curves = analysis.intensity_curves()
-    figures = plots.plot_analyses(results, curves, out)
-    summary = {"bsdfs": [dict(analysis.analysis_summary(r), spec=s.text) for r, s in zip(results, parsed)],
-               "figures": [str(p) for p in figures], "seconds": time.perf_counter() - started}
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    with staged_folder(out) as staging:  # a failed run leaves `out` as it was
+        for index, spec in enumerate(parsed):
+            result = analysis.analyze_bsdf(spec.load(), spec.label, sizes, seed)
+            np.savez_compressed(staging / f"{index:02d}_{slug(spec.label)}.npz", **analysis.analysis_to_arrays(result))
+            results.append(result)
+        curves = analysis.intensity_curves()
+        figures = [out / p.relative_to(staging) for p in plots.plot_analyses(results, curves, staging)]
+        summary = {"bsdfs": [dict(analysis.analysis_summary(r), spec=s.text) for r, s in zip(results, parsed)],
+                   "figures": [str(p) for p in figures], "seconds": time.perf_counter() - started}
+        (staging / "summary.json").write_text(json.dumps(summary, indent=1))
     for r in results:
         a = r.albedo
         echo(f"{r.label}: albedo at theta_i = {a.theta_i_deg[0]:g}/{a.theta_i_deg[len(a.theta_i_deg) // 2]:g}/"
@@ -83,8 +85,8 @@ def register(app: typer.Typer) -> None:
                                                "material=Au) or PATH.xml[#ID]."),
         out: Path = typer.Option(Path("reports/analyze"), "--out", help="Output folder."),
         quick: bool = typer.Option(False, "--quick", help="Tiny sizes (seconds; for tests and a first look)."),
-        samples: Optional[int] = typer.Option(None, "--samples", help="MC samples per albedo angle."),
-        seed: int = typer.Option(0, "--seed", help="Seed of the Monte Carlo estimates."),
+        samples: Optional[int] = typer.Option(None, "--samples", min=2, max=2**24, help="MC samples per albedo angle."),
+        seed: int = typer.Option(0, "--seed", min=0, max=2**32 - 1, help="Seed of the Monte Carlo estimates."),
         variant: Optional[str] = typer.Option(None, "--variant", help="Mitsuba variant (default: best available)."),
     ) -> None:
         """Lobes, albedo, reciprocity, image slice, lit sphere of BSDFs, overlaid (figures + data)."""

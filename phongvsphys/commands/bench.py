@@ -13,10 +13,10 @@ def register(app: typer.Typer) -> None:
 
     @app.command()
     def bench(
-        pixels: int = typer.Option(1_000_000, "--pixels", help="Points shaded (default: 1 megapixel)."),
-        lights: int = typer.Option(8, "--lights", help="Point lights."),
-        repeats: int = typer.Option(5, "--repeats", help="Timed Dr.Jit calls after the first (median reported)."),
-        numpy_repeats: int = typer.Option(2, "--numpy-repeats", help="Timed NumPy runs (median reported)."),
+        pixels: int = typer.Option(1_000_000, "--pixels", min=1, max=2**26, help="Points shaded (default: 1 megapixel)."),
+        lights: int = typer.Option(8, "--lights", min=1, max=64, help="Point lights."),
+        repeats: int = typer.Option(5, "--repeats", min=1, max=1000, help="Timed Dr.Jit calls after the first (median reported)."),
+        numpy_repeats: int = typer.Option(2, "--numpy-repeats", min=1, max=100, help="Timed NumPy runs (median reported)."),
         variant: Optional[str] = typer.Option(None, "--variant", help="Mitsuba variant (default: best available)."),
         json_output: bool = typer.Option(False, "--json", help="Print the figures as JSON."),
     ) -> None:

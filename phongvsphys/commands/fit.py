@@ -21,6 +21,7 @@ from typing import Optional
 import typer
 
 from ..errors import UserError
+from ..output import check_output_file, check_output_folder, staged_folder, write_text_atomic
 from .analyze import slug
 
 ALPHAS = (0.05, 0.1, 0.2, 0.3, 0.5)
@@ -155,52 +156,54 @@ def run_fit_all(out: Path, settings, quick: bool, image_fit: bool, variant: str 
     from .. import bsdf_spec
 
     specs = [bsdf_spec.parse_bsdf_spec(t) for t in ALL_TARGETS]
-    phongvsphys.set_variant(variant)
+    phongvsphys.backend.set_tool_variant(variant)
     from .. import analysis, fitting, plots
 
+    final_out = check_output_folder(out)
     started = time.perf_counter()
-    out.mkdir(parents=True, exist_ok=True)
-    grid = fitting.make_grid(*settings.grid)
-    rows, residuals, histories = [], {"blinn": [], "phong": []}, {}
-    lobe_angles = 61 if quick else 361
-    for spec in specs:
-        target_lobe = None
-        fitted_lobes = {}
+    with staged_folder(final_out) as staging:  # a failed run leaves the previous table as it was
+        grid = fitting.make_grid(*settings.grid)
+        rows, residuals, histories = [], {"blinn": [], "phong": []}, {}
+        lobe_angles = 61 if quick else 361
+        for spec in specs:
+            target_lobe = None
+            fitted_lobes = {}
+            for lobe in ("blinn", "phong"):
+                result = fit_one(spec, lobe, settings, grid)
+                row = result["row"]
+                rows.append(row)
+                _print_row(row, echo)
+                residuals[lobe].append((f"{spec.label} [{lobe}]", result["residual"]))
+                histories[f"{spec.label} [{lobe}]"] = result["fit"].loss_history
+                if target_lobe is None:
+                    target_lobe = analysis.in_plane_lobe(result["bsdf"], n_angles=lobe_angles)
+                fitted_lobes[f"{lobe} fit (n={row['fitted_exponent']:.3g})"] = analysis.in_plane_lobe(
+                    fitting.load_phong(result["fit"].params), n_angles=lobe_angles)
+                if row.get("analytic_exponent") is not None:
+                    mapped = fitting.PhongParams(tuple(row["analytic_diffuse"]), tuple(row["analytic_specular"]),
+                                                 row["analytic_exponent"], lobe)
+                    fitted_lobes[f"{lobe} analytic (n={mapped.exponent:.3g})"] = analysis.in_plane_lobe(
+                        fitting.load_phong(mapped), n_angles=lobe_angles)
+            plots.plot_fit_lobes(target_lobe, fitted_lobes, staging / "lobes" / f"{len(rows) // 2 - 1:02d}_{slug(spec.label)}",
+                                 title=spec.label)
+        plots.plot_exponent_vs_alpha(rows, staging / "exponent_vs_alpha")
+        plots.plot_error_bars(rows, staging / "errors")
         for lobe in ("blinn", "phong"):
-            result = fit_one(spec, lobe, settings, grid)
-            row = result["row"]
-            rows.append(row)
-            _print_row(row, echo)
-            residuals[lobe].append((f"{spec.label} [{lobe}]", result["residual"]))
-            histories[f"{spec.label} [{lobe}]"] = result["fit"].loss_history
-            if target_lobe is None:
-                target_lobe = analysis.in_plane_lobe(result["bsdf"], n_angles=lobe_angles)
-            fitted_lobes[f"{lobe} fit (n={row['fitted_exponent']:.3g})"] = analysis.in_plane_lobe(
-                fitting.load_phong(result["fit"].params), n_angles=lobe_angles)
-            if row.get("analytic_exponent") is not None:
-                mapped = fitting.PhongParams(tuple(row["analytic_diffuse"]), tuple(row["analytic_specular"]),
-                                             row["analytic_exponent"], lobe)
-                fitted_lobes[f"{lobe} analytic (n={mapped.exponent:.3g})"] = analysis.in_plane_lobe(
-                    fitting.load_phong(mapped), n_angles=lobe_angles)
-        plots.plot_fit_lobes(target_lobe, fitted_lobes, out / "lobes" / f"{len(rows) // 2 - 1:02d}_{slug(spec.label)}",
-                             title=spec.label)
-    plots.plot_exponent_vs_alpha(rows, out / "exponent_vs_alpha")
-    plots.plot_error_bars(rows, out / "errors")
-    for lobe in ("blinn", "phong"):
-        plots.plot_residual_maps(residuals[lobe], out / f"residual_maps_{lobe}")
-    plots.plot_loss_curves({k: v for k, v in histories.items() if "roughconductor" in k and "[blinn]" in k},
-                           out / "loss_curves", "BRDF-space fit, best start (blinn lobe, roughconductor targets)")
+            plots.plot_residual_maps(residuals[lobe], staging / f"residual_maps_{lobe}")
+        plots.plot_loss_curves({k: v for k, v in histories.items() if "roughconductor" in k and "[blinn]" in k},
+                               staging / "loss_curves", "BRDF-space fit, best start (blinn lobe, roughconductor targets)")
 
-    image_summary = None
-    if image_fit:
-        image_summary = run_image_fit(out, quick, settings, grid, echo)
-    seconds = time.perf_counter() - started
-    table = {"rows": rows, "image_fit": image_summary, "seconds": seconds, "grid": list(settings.grid),
-             "settings": {"iterations": settings.iterations, "restarts": settings.restarts,
-                          "learning_rate": settings.learning_rate, "seed": settings.seed}}
-    (out / "fit_table.json").write_text(json.dumps(table, indent=1))
-    (out / "fit_table.md").write_text(markdown_table(rows, seconds, image_summary))
-    echo(f"wrote {out / 'fit_table.json'}, {out / 'fit_table.md'} and figures under {out} in {seconds:.1f} s")
+        image_summary = None
+        if image_fit:
+            image_summary = run_image_fit(staging, quick, settings, grid, echo)
+        seconds = time.perf_counter() - started
+        table = {"rows": rows, "image_fit": image_summary, "seconds": seconds, "grid": list(settings.grid),
+                 "settings": {"iterations": settings.iterations, "restarts": settings.restarts,
+                              "learning_rate": settings.learning_rate, "seed": settings.seed}}
+        (staging / "fit_table.json").write_text(json.dumps(table, indent=1))
+        (staging / "fit_table.md").write_text(markdown_table(rows, seconds, image_summary))
+    echo(f"wrote {final_out / 'fit_table.json'}, {final_out / 'fit_table.md'} and figures under {final_out} "
+         f"in {seconds:.1f} s")
     return table
 
 
@@ -239,7 +242,12 @@ def run_fit(target: str, lobe: str, settings, xml: Path | None, json_path: Path 
 
     spec = bsdf_spec.parse_bsdf_spec(target)
     lobes = _lobes(lobe)
-    phongvsphys.set_variant(variant)
+    # Output paths are checked before the (long) fit, and written atomically after it.
+    xml = check_output_file(xml) if xml is not None else None
+    json_path = check_output_file(json_path) if json_path is not None else None
+    if xml is not None and json_path is not None and xml.resolve() == json_path.resolve():
+        raise UserError(f"fit: --xml and --json name the same file: {xml}")
+    phongvsphys.backend.set_tool_variant(variant)
     from .. import fitting
 
     grid = fitting.make_grid(*settings.grid)
@@ -249,13 +257,11 @@ def run_fit(target: str, lobe: str, settings, xml: Path | None, json_path: Path 
         rows.append(row)
         _print_row(row, echo)
     if xml is not None:
-        xml.parent.mkdir(parents=True, exist_ok=True)
-        xml.write_text("".join(f"<!-- phongvsphys fit {target!r}, {r['lobe']} lobe, relative error "
-                               f"{r['fit_relative_error']:.4f} -->\n" + r["xml"] for r in rows))
+        write_text_atomic(xml, "".join(f"<!-- phongvsphys fit {target!r}, {r['lobe']} lobe, relative error "
+                                       f"{r['fit_relative_error']:.4f} -->\n" + r["xml"] for r in rows))
         echo(f"wrote {xml}")
     if json_path is not None:
-        json_path.parent.mkdir(parents=True, exist_ok=True)
-        json_path.write_text(json.dumps(rows, indent=1))
+        write_text_atomic(json_path, json.dumps(rows, indent=1))
         echo(f"wrote {json_path}")
     return rows
 
@@ -269,10 +275,10 @@ def register(app: typer.Typer) -> None:
                                                help="Target BSDF: inline 'TYPE:KEY=VALUE,...' or PATH.xml[#ID]."),
         all_targets: bool = typer.Option(False, "--all", help="Fit every target of the issue-4 table, write reports."),
         lobe: str = typer.Option("blinn", "--lobe", help="Lobe to fit: blinn, phong or both."),
-        iterations: int = typer.Option(150, "--iterations", help="Adam iterations per start."),
-        restarts: int = typer.Option(3, "--restarts", help="Number of starts (the best is kept)."),
-        learning_rate: float = typer.Option(0.05, "--learning-rate", help="Initial Adam learning rate."),
-        seed: int = typer.Option(0, "--seed", help="Seed of the random starts."),
+        iterations: int = typer.Option(150, "--iterations", min=1, max=100_000, help="Adam iterations per start."),
+        restarts: int = typer.Option(3, "--restarts", min=1, max=100, help="Number of starts (the best is kept)."),
+        learning_rate: float = typer.Option(0.05, "--learning-rate", min=1e-6, max=10.0, help="Initial Adam learning rate."),
+        seed: int = typer.Option(0, "--seed", min=0, max=2**32 - 1, help="Seed of the random starts."),
         grid: str = typer.Option("30x60x120", "--grid", help="Fit grid THETAVxTHETALxPHIL."),
         xml: Optional[Path] = typer.Option(None, "--xml", help="Write a <bsdf type=\"phong\"> snippet here."),
         json_path: Optional[Path] = typer.Option(None, "--json", help="Write the numbers as JSON here."),

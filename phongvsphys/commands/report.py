@@ -24,11 +24,11 @@ def register(app: typer.Typer) -> None:
     def report(
         scenes: Optional[List[Path]] = typer.Argument(None, help="Mitsuba XML scenes (default: scenes/*.xml)."),
         out: Path = typer.Option(Path("reports"), "--out", "-o", help="Output folder."),
-        spp: int = typer.Option(64, min=1, help="Mitsuba samples per pixel."),
+        spp: int = typer.Option(64, min=1, max=65536, help="Mitsuba samples per pixel."),
         width: int = typer.Option(96, min=8, max=4096, help="Film width in pixels."),
         height: int = typer.Option(96, min=8, max=4096, help="Film height in pixels."),
-        hack_spp: int = typer.Option(4, min=1, help="Primary rays per pixel of the hack renders."),
-        seed: int = typer.Option(0, min=0, help="Sample seed."),
+        hack_spp: int = typer.Option(4, min=1, max=4096, help="Primary rays per pixel of the hack renders."),
+        seed: int = typer.Option(0, min=0, max=2**32 - 2, help="Sample seed."),
         variant: Optional[str] = typer.Option(None, help="Mitsuba variant (default: the best available)."),
     ):
         """Render each scene five ways (lecture hack .. path-traced physical BSDFs) and report the differences."""
@@ -36,7 +36,7 @@ def register(app: typer.Typer) -> None:
         from rich.console import Console
 
         console = Console(stderr=True)
-        chosen = phongvsphys.set_variant(variant)
+        chosen = phongvsphys.backend.set_tool_variant(variant)
         paths = [str(p) for p in scenes] if scenes else default_scenes()
         if not paths:
             raise ValueError("no scenes given and no scenes/*.xml found")
