@@ -176,6 +176,8 @@ def render_scene(path: str, width: int | None = 96, height: int | None = 96, spp
 
     from .hack import load_scene, render_hack
 
+    if os.path.isdir(path):
+        raise IsADirectoryError(f"scene path is a folder, not a Mitsuba XML file: {path}")
     if not os.path.isfile(path):
         raise FileNotFoundError(f"scene file not found: {path}")
     chosen = list(RENDERERS) if renderers is None else list(renderers)

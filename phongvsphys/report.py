@@ -120,6 +120,8 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", spp:
     if not scenes:
         raise ValueError("no scenes to render")
     for path in scenes:
+        if os.path.isdir(path):
+            raise IsADirectoryError(f"scene path is a folder, not a Mitsuba XML file: {path}")
         if not os.path.isfile(path):
             raise FileNotFoundError(f"scene file not found: {path}")
     for name, value in (("spp", spp), ("hack_spp", hack_spp)):
