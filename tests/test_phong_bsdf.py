@@ -473,3 +473,19 @@ def test_new_parameter_values_reuse_the_compiled_kernel():
             assert jit and all(k["cache_hit"] for k in jit), jit
     finally:
         dr.set_flag(dr.JitFlag.KernelHistory, False)
+
+
+def test_lobe_is_chosen_by_luminance_of_the_reflectances():
+    """Mitsuba 0.6: P(specular lobe) = lum(k_s) / (lum(k_d) + lum(k_s)), Rec. 709 luminance."""
+    kd, ks = [0.6, 0.1, 0.1], [0.1, 0.1, 0.5]
+    bsdf = phong(diffuse_reflectance={"type": "rgb", "value": kd},
+                 specular_reflectance={"type": "rgb", "value": ks}, exponent=10.0)
+    lum = lambda c: 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]  # noqa: E731
+    expected = lum(ks) / (lum(kd) + lum(ks))
+    n = 200_000
+    rng = mi.PCG32(size=n, initstate=9)
+    si = interaction(mi.Vector3f(*[dr.full(mi.Float, c, n) for c in local_dir(20)]))
+    bs, _ = bsdf.sample(mi.BSDFContext(), si, rng.next_float32(), mi.Point2f(rng.next_float32(), rng.next_float32()))
+    fraction = float(dr.count(bs.sampled_component == 0)[0]) / n
+    assert fraction == pytest.approx(expected, abs=4 * math.sqrt(expected * (1 - expected) / n))
+    assert abs(expected - (sum(ks) / (sum(kd) + sum(ks)))) > 0.05  # differs from a plain channel mean

@@ -13,8 +13,9 @@ Mitsuba 3 conventions: ``si.wi`` and ``wo`` are in the local shading frame (N = 
 ``eval`` returns ``f * cos(theta_o)``. Components: 0 glossy, 1 diffuse (as ``roughplastic``).
 
 Sampling mixes the specular lobe and a cosine-weighted hemisphere with probability
-``w_s = mean(k_s) / (mean(k_d) + mean(k_s))`` for the lobe (``Texture.mean()`` averages over
-the texture and its colour channels; Mitsuba 0.6 used the luminance of the average). The
+``w_s = lum(k_s) / (lum(k_d) + lum(k_s))`` for the lobe, ``lum`` the luminance of the mean
+reflectance as in Mitsuba 0.6 (for textures and spectra, whose mean colour Mitsuba 3 does
+not expose, ``Texture.mean()``, the mean over texels and channels). The
 mirror lobe is sampled as ``cos a = u^(1/(n+1))`` around R, the Blinn lobe the same way
 around N for the half vector, with the Jacobian ``1/(4 wo.H)``.
 
@@ -115,8 +116,22 @@ def make_phong_bsdf_class():
             # Opaque, not literals: new parameter values (an optimiser's steps) then reuse the
             # compiled kernels instead of baking new constants into new ones.
             self.m_scale = dr.opaque(mi.Float, scale)
-            total = kd_mean + ks_mean
-            self.m_specular_weight = dr.opaque(mi.Float, ks_mean / total if total > 0 else 0.5)
+            kd_lum, ks_lum = self._mean_luminance(self.m_diffuse, kd_mean), self._mean_luminance(self.m_specular, ks_mean)
+            total = kd_lum + ks_lum
+            self.m_specular_weight = dr.opaque(mi.Float, ks_lum / total if total > 0 else 0.5)
+
+        @staticmethod
+        def _constant_rgb(texture):
+            """The colour of a constant texture in an RGB variant, else ``None``."""
+            if not mi.is_rgb or texture.is_spatially_varying():
+                return None
+            value = np.asarray(dr.detach(texture.eval(dr.zeros(mi.SurfaceInteraction3f))), dtype=np.float64)
+            return value.reshape(-1)[:3] if value.size >= 3 else None
+
+        def _mean_luminance(self, texture, mean):
+            """Luminance (Rec. 709 / sRGB weights) of a constant colour; ``mean`` for anything else."""
+            rgb = self._constant_rgb(texture)
+            return float(rgb @ np.array([0.2126, 0.7152, 0.0722])) if rgb is not None else mean
 
         def _peak_reflectance(self, kd_max, ks_max):
             """``max over channels of (k_d + k_s)``, as Mitsuba 0.6 bounds it.
