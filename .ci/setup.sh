@@ -4,6 +4,7 @@
 #     install libLLVM 19 from Debian when we can (root + apt). Without it phongvsphys
 #     still runs, falling back to Mitsuba's scalar variants with a warning.
 #  2. create .venv and install the package with its test extra.
+#  3. install Mesa's OSMesa (libosmesa6) for the OpenGL reference test, likewise.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV=${VENV:-.venv}
@@ -26,6 +27,19 @@ if ! have_new_llvm; then
          || echo "setup: could not install libllvm19; phongvsphys will fall back to scalar variants"
     else
         echo "setup: no libLLVM >= 16 found and not root; ask an administrator for 'libllvm19'"
+    fi
+fi
+
+# 3. Mesa's off-screen OpenGL (OSMesa): tests/test_opengl_mesa.py checks the opengl
+#    convention against Mesa's fixed-function lighting, headless.
+if ! ldconfig -p 2>/dev/null | grep libOSMesa >/dev/null; then  # no -q: pipefail + SIGPIPE
+    if [ "$(id -u)" = "0" ] && command -v apt-get >/dev/null 2>&1; then
+        echo "setup: installing libosmesa6 (Mesa off-screen OpenGL, used by the tests)"
+        (apt-get install -y -qq libosmesa6 >/dev/null 2>&1 \
+         || { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq libosmesa6 >/dev/null 2>&1; }) \
+         || echo "setup: could not install libosmesa6; tests/test_opengl_mesa.py will fail"
+    else
+        echo "setup: libOSMesa not found and not root; ask an administrator for 'libosmesa6'"
     fi
 fi
 
