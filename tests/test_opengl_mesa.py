@@ -18,21 +18,22 @@ then the attenuated path runs ``LIT`` on ``dots``, whose w is meant to hold the 
 gives ``(N.L)^(N.L)`` instead. phongvsphys follows the spec there (see the spec-oracle
 test in test_evaluator.py).
 
+Mesa runs in a child process (``tests/mesa_worker.py``): libOSMesa links libLLVM 15 while
+drjit runs on libLLVM 19, and two LLVMs in one process clash.
+
 Mesa and PyOpenGL are required: this module fails, not skips, without them
 (``.ci/setup.sh`` installs libosmesa6, the ``test`` extra PyOpenGL).
 """
 
 from __future__ import annotations
 
+import json
 import math
-import os
-
-os.environ["PYOPENGL_PLATFORM"] = "osmesa"  # before OpenGL is imported: headless Mesa
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
-import pytest
-from OpenGL import GL, arrays, osmesa
-from OpenGL.raw.GL.VERSION import GL_1_0 as GL_RAW  # PyOpenGL 3.1's glRenderMode wrapper breaks on Python 3.11+
 
 from phongvsphys.evaluator import shade
 from phongvsphys.lights import AmbientLight, DirectionalLight, Material, PointLight, SpotLight
@@ -50,89 +51,50 @@ FEEDBACK_FLOATS_PER_POINT = 8  # GL_POINT_TOKEN, x, y, z, r, g, b, a
 # Mesa
 # --------------------------------------------------------------------------------------
 
-@pytest.fixture(scope="module")
-def mesa():
-    """A current OSMesa context (a 4x4 RGBA buffer; only feedback is used)."""
-    context = osmesa.OSMesaCreateContextExt(osmesa.OSMESA_RGBA, 24, 0, 0, None)
-    assert context, "OSMesaCreateContextExt failed"
-    buffer = arrays.GLubyteArray.zeros((4, 4, 4))
-    assert osmesa.OSMesaMakeCurrent(context, buffer, GL.GL_UNSIGNED_BYTE, 4, 4)
-    assert b"Mesa" in GL.glGetString(GL.GL_VERSION)
-    yield context
-    osmesa.OSMesaDestroyContext(context)
+WORKER = Path(__file__).with_name("mesa_worker.py")
 
 
-def _rgba(colour, alpha=1.0):
-    return (GL.GLfloat * 4)(*[float(c) for c in colour], alpha)
+def _rgb(colour):
+    return [float(c) for c in np.broadcast_to(np.asarray(colour, dtype=np.float64), (3,))]
 
 
-def mesa_shade(position, normal, material, lights, extent=1000.0):
-    """Mesa's lit colours (N, 3) at eye-space points, eye at the origin, local viewer."""
-    GL.glMatrixMode(GL.GL_PROJECTION)
-    GL.glLoadIdentity()
-    GL.glOrtho(-extent, extent, -extent, extent, -extent, extent)
-    GL.glMatrixMode(GL.GL_MODELVIEW)
-    GL.glLoadIdentity()  # lights are given after this: their positions are eye space as given
-    GL.glEnable(GL.GL_LIGHTING)
-    for cap in (GL.GL_NORMALIZE, GL.GL_RESCALE_NORMAL, GL.GL_COLOR_MATERIAL):
-        GL.glDisable(cap)
-    GL.glLightModeli(GL.GL_LIGHT_MODEL_LOCAL_VIEWER, GL.GL_TRUE)
-    GL.glLightModeli(GL.GL_LIGHT_MODEL_TWO_SIDE, GL.GL_FALSE)
-    GL.glLightModeli(GL.GL_LIGHT_MODEL_COLOR_CONTROL, GL.GL_SINGLE_COLOR)
+def mesa_job(position, normal, material, lights):
+    """The GL state for one batch of points (see ``mesa_worker.py``), from phongvsphys's types."""
     # As evaluator.shade: the global ambient is the sum of the AmbientLights, GL's default without one.
     ambients = [light.intensity for light in lights if isinstance(light, AmbientLight)]
-    GL.glLightModelfv(GL.GL_LIGHT_MODEL_AMBIENT, _rgba(np.sum(ambients, axis=0) if ambients else (0.2,) * 3))
-    face = GL.GL_FRONT_AND_BACK
-    GL.glMaterialfv(face, GL.GL_AMBIENT, _rgba(material.ambient))
-    GL.glMaterialfv(face, GL.GL_DIFFUSE, _rgba(material.diffuse))
-    GL.glMaterialfv(face, GL.GL_SPECULAR, _rgba(material.specular))
-    GL.glMaterialfv(face, GL.GL_EMISSION, _rgba(material.emission))
-    GL.glMaterialf(face, GL.GL_SHININESS, float(material.shininess))
-
     sources = [light for light in lights if not isinstance(light, AmbientLight)]
     assert len(sources) <= 8, "OpenGL 2.1 guarantees 8 lights"
-    for index in range(8):
-        GL.glDisable(GL.GL_LIGHT0 + index)
-    for index, light in enumerate(sources):
-        gl_light = GL.GL_LIGHT0 + index
-        GL.glEnable(gl_light)
-        GL.glLightfv(gl_light, GL.GL_AMBIENT, _rgba(light.ambient))
-        GL.glLightfv(gl_light, GL.GL_DIFFUSE, _rgba(light.intensity))
-        GL.glLightfv(gl_light, GL.GL_SPECULAR, _rgba(light.specular))
+    gl_lights = []
+    for light in sources:
+        entry = {"ambient": _rgb(light.ambient), "diffuse": _rgb(light.intensity), "specular": _rgb(light.specular),
+                 "spot_direction": [0.0, 0.0, -1.0], "spot_exponent": 0.0, "spot_cutoff": 180.0}
         if isinstance(light, DirectionalLight):
-            GL.glLightfv(gl_light, GL.GL_POSITION, _rgba(light.to_light, 0.0))  # w = 0: towards the light
-            attenuation = (1.0, 0.0, 0.0)
+            entry.update(position=[*map(float, light.to_light), 0.0], attenuation=[1.0, 0.0, 0.0])  # w = 0
         else:
-            GL.glLightfv(gl_light, GL.GL_POSITION, _rgba(light.position, 1.0))
-            attenuation = light.attenuation
-        for pname, value in zip((GL.GL_CONSTANT_ATTENUATION, GL.GL_LINEAR_ATTENUATION,
-                                 GL.GL_QUADRATIC_ATTENUATION), attenuation):
-            GL.glLightf(gl_light, pname, float(value))
+            entry.update(position=[*map(float, light.position), 1.0], attenuation=list(map(float, light.attenuation)))
         if isinstance(light, SpotLight):
-            GL.glLightfv(gl_light, GL.GL_SPOT_DIRECTION, (GL.GLfloat * 3)(*light.direction))
-            GL.glLightf(gl_light, GL.GL_SPOT_EXPONENT, float(light.exponent or 0.0))
-            GL.glLightf(gl_light, GL.GL_SPOT_CUTOFF, float(light.cutoff_deg))
-        else:
-            GL.glLightfv(gl_light, GL.GL_SPOT_DIRECTION, (GL.GLfloat * 3)(0.0, 0.0, -1.0))
-            GL.glLightf(gl_light, GL.GL_SPOT_EXPONENT, 0.0)
-            GL.glLightf(gl_light, GL.GL_SPOT_CUTOFF, 180.0)
+            entry.update(spot_direction=list(map(float, light.direction)), spot_exponent=float(light.exponent or 0.0),
+                         spot_cutoff=float(light.cutoff_deg))
+        gl_lights.append(entry)
+    return {"global_ambient": _rgb(np.sum(ambients, axis=0)) if ambients else [0.2] * 3,
+            "material": {"ambient": _rgb(material.ambient), "diffuse": _rgb(material.diffuse),
+                         "specular": _rgb(material.specular), "emission": _rgb(material.emission),
+                         "shininess": float(material.shininess)},
+            "lights": gl_lights,
+            "position": np.asarray(position, np.float32).tolist(), "normal": np.asarray(normal, np.float32).tolist()}
 
-    count = len(position)
-    size = FEEDBACK_FLOATS_PER_POINT * count + 16
-    feedback = (GL.GLfloat * size)()
-    GL_RAW.glFeedbackBuffer(size, GL.GL_3D_COLOR, feedback)
-    GL_RAW.glRenderMode(GL.GL_FEEDBACK)
-    GL.glBegin(GL.GL_POINTS)
-    for p, n in zip(np.asarray(position, np.float32).tolist(), np.asarray(normal, np.float32).tolist()):
-        GL.glNormal3f(*n)
-        GL.glVertex3f(*p)
-    GL.glEnd()
-    written = GL_RAW.glRenderMode(GL.GL_RENDER)
-    assert GL.glGetError() == GL.GL_NO_ERROR
-    records = np.frombuffer(feedback, dtype=np.float32, count=written).reshape(-1, FEEDBACK_FLOATS_PER_POINT)
-    assert records.shape[0] == count and np.all(records[:, 0] == GL.GL_POINT_TOKEN), \
-        f"feedback returned {records.shape[0]} records for {count} points"
-    return records[:, 4:7].astype(np.float64)
+
+def mesa_shade_many(jobs):
+    """Mesa's lit colours, one (N, 3) array per job, computed in one child process."""
+    proc = subprocess.run([sys.executable, str(WORKER)], input=json.dumps(jobs), capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    return [np.asarray(colours, dtype=np.float64) for colours in json.loads(proc.stdout)]
+
+
+def mesa_shade(position, normal, material, lights):
+    """Mesa's lit colours (N, 3) at eye-space points, eye at the origin, local viewer."""
+    return mesa_shade_many([mesa_job(position, normal, material, lights)])[0]
 
 
 # --------------------------------------------------------------------------------------
@@ -215,13 +177,16 @@ def away_from_discontinuities(position, normal, material, lights):
 # Tests
 # --------------------------------------------------------------------------------------
 
-def test_opengl_convention_matches_mesa_on_random_scenes(mesa):
+def test_opengl_convention_matches_mesa_on_random_scenes():
     rng = np.random.default_rng(20240521)
-    worst, compared = 0.0, 0
+    scenes = []
     for scene in range(24):
         material, lights = random_scene(rng, bright=(scene % 4 == 0))
         position, normal = random_points(rng, 200)
-        expected = mesa_shade(position, normal, material, lights)
+        scenes.append((material, lights, position, normal))
+    mesa_colours = mesa_shade_many([mesa_job(p, n, m, ls) for m, ls, p, n in scenes])
+    worst, compared = 0.0, 0
+    for scene, ((material, lights, position, normal), expected) in enumerate(zip(scenes, mesa_colours)):
         # phongvsphys takes any eye: shade a translated copy (eye = offset) in half of the scenes.
         offset = np.array([0.0, 0.0, 0.0]) if scene % 2 else np.array([1.5, -2.0, 3.0])
         moved = []
@@ -243,7 +208,7 @@ def test_opengl_convention_matches_mesa_on_random_scenes(mesa):
     print(f"max |phongvsphys - Mesa| = {worst:.3g} over {compared} points")
 
 
-def test_corners_that_agree_with_mesa(mesa):
+def test_corners_that_agree_with_mesa():
     """Shininess 0 with N.H <= 0 on the lit side (viewer behind the surface: 0^0 = 1, full
     highlight), no highlight where N.L <= 0, clamping, emission and GL's default global
     ambient, under unattenuated point and directional lights."""
@@ -269,7 +234,7 @@ def test_corners_that_agree_with_mesa(mesa):
     assert behind > 10
 
 
-def test_mesa_shininess_zero_with_attenuated_light_is_a_mesa_bug(mesa):
+def test_mesa_shininess_zero_with_attenuated_light_is_a_mesa_bug():
     """The excluded corner (module docstring): Mesa's result there is exactly phongvsphys's
     (the spec's, f_i (N.H)+^0 = 1) with that light's specular factor replaced by
     (N.L)^(N.L), and nothing else differs. Unclamped colours, so the difference is linear."""
