@@ -199,7 +199,9 @@ def run_benchmark(pixels: int = 1_000_000, lights: int = 8, repeats: int = 5, nu
     max_difference = float(np.max(np.abs(drjit_result - numpy_result)))
 
     return {
-        "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
+        # os.uname() only: platform.platform() / processor() spawn `uname -p` in a subprocess,
+        # and forking beside drjit's worker threads is best avoided.
+        "machine": {"platform": f"{platform.system()}-{platform.release()}", "processor": platform.machine(),
                     "python": sys.version.split()[0], "variant": variant,
                     "drjit_threads": dr.thread_count() if backend == dr.JitBackend.LLVM else None},
         "size": {"pixels": pixels, "lights": lights, "convention": "lecture", "repeats": repeats},
