@@ -19,28 +19,27 @@ have_new_llvm() {
     return 1
 }
 
-if ! have_new_llvm; then
+# apt_install PACKAGE WHY IF_IT_FAILS: install a Debian package when we can (root + apt),
+# refreshing the package lists once if the first attempt fails; never fatal.
+apt_install() {
     if [ "$(id -u)" = "0" ] && command -v apt-get >/dev/null 2>&1; then
-        echo "setup: installing libllvm19 (drjit 1.5 needs libLLVM >= 16)"
-        (apt-get install -y -qq libllvm19 >/dev/null 2>&1 \
-         || { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq libllvm19 >/dev/null 2>&1; }) \
-         || echo "setup: could not install libllvm19; phongvsphys will fall back to scalar variants"
+        echo "setup: installing $1 ($2)"
+        (apt-get install -y -qq "$1" >/dev/null 2>&1 \
+         || { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq "$1" >/dev/null 2>&1; }) \
+         || echo "setup: could not install $1; $3"
     else
-        echo "setup: no libLLVM >= 16 found and not root; ask an administrator for 'libllvm19'"
+        echo "setup: $1 is missing and this is not root; ask an administrator for '$1' ($2)"
     fi
+}
+
+if ! have_new_llvm; then
+    apt_install libllvm19 "drjit 1.5 needs libLLVM >= 16" "phongvsphys will fall back to scalar variants"
 fi
 
 # 3. Mesa's off-screen OpenGL (OSMesa): tests/test_opengl_mesa.py checks the opengl
 #    convention against Mesa's fixed-function lighting, headless.
 if ! ldconfig -p 2>/dev/null | grep libOSMesa >/dev/null; then  # no -q: pipefail + SIGPIPE
-    if [ "$(id -u)" = "0" ] && command -v apt-get >/dev/null 2>&1; then
-        echo "setup: installing libosmesa6 (Mesa off-screen OpenGL, used by the tests)"
-        (apt-get install -y -qq libosmesa6 >/dev/null 2>&1 \
-         || { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq libosmesa6 >/dev/null 2>&1; }) \
-         || echo "setup: could not install libosmesa6; tests/test_opengl_mesa.py will fail"
-    else
-        echo "setup: libOSMesa not found and not root; ask an administrator for 'libosmesa6'"
-    fi
+    apt_install libosmesa6 "Mesa off-screen OpenGL, used by the tests" "tests/test_opengl_mesa.py will fail"
 fi
 
 if [ ! -x "$VENV/bin/python" ]; then

@@ -79,19 +79,24 @@ def _parse_xml(path: str) -> ET.ElementTree:
         raise ValueError(f"{path} is not a well-formed XML file: {exc}") from None
 
 
+def _split_overrides(path: str, width: int | None, height: int | None, spp: int | None) -> tuple[dict, dict]:
+    """The requested overrides the file's ``<default>`` entries accept, and those it has no entry for."""
+    defaults = scene_defaults(path)
+    wanted = {k: v for k, v in {"width": width, "height": height, "spp": spp}.items() if v is not None}
+    return ({k: str(v) for k, v in wanted.items() if k in defaults},
+            {k: v for k, v in wanted.items() if k not in defaults})
+
+
 def _overrides(path: str, width: int | None, height: int | None, spp: int | None) -> dict:
     """Keyword arguments for ``mi.load_file`` that the file's defaults accept."""
-    defaults = scene_defaults(path)
-    wanted = {"width": width, "height": height, "spp": spp}
-    return {k: str(v) for k, v in wanted.items() if v is not None and k in defaults}
+    return _split_overrides(path, width, height, spp)[0]
 
 
 def ignored_overrides(path: str, width: int | None, height: int | None, spp: int | None) -> list[str]:
     """One line per requested override that the file cannot take (it has no such ``<default>``)."""
-    defaults = scene_defaults(path)
-    wanted = {"width": width, "height": height, "spp": spp}
+    ignored = _split_overrides(path, width, height, spp)[1]
     return [f"{os.path.basename(path)} has no <default name=\"{k}\">: its own {k} is used, not {v}"
-            for k, v in wanted.items() if v is not None and k not in defaults]
+            for k, v in ignored.items()]
 
 
 def _dict_to_xml(name: str | None, value) -> ET.Element:
