@@ -297,6 +297,7 @@ class _AreaPairs:
         self.sample_count = sample_count
         self.position = dr.gather(mi.Point3f, surface.position, self.point_index)
         self.normal = dr.gather(mi.Vector3f, surface.normal, self.point_index)
+        self.geometric_normal = dr.gather(mi.Vector3f, surface.geometric_normal, self.point_index)
         self.view = dr.gather(mi.Vector3f, surface.view, self.point_index)
         to_light, distance = _unit_and_length(mi.Vector3f(on_light_of(self) - self.position))
         # One-sided emitter: it lights only points on the side its normal faces.
@@ -310,10 +311,28 @@ class _AreaPairs:
         return dr.gather(mi.Point3f, table, self.sample_index)
 
 
-def _visible(visibility, points, incidence):
+def _visible(visibility, points, incidence, normals):
+    """The visibility of each light direction (``None`` without a visibility callable).
+
+    ``normals`` are the points' geometric normals: a shadow ray leaves the surface along the
+    normal (Mitsuba's ``spawn_ray_to``), which keeps its origin a full ray-epsilon off the
+    surface even where N.L is close to 0 (the terminator)."""
     if visibility is None:
         return None
+    if _takes_normals(visibility):
+        return mi.Bool(visibility(points, incidence.to_light, incidence.distance, normals=normals))
     return mi.Bool(visibility(points, incidence.to_light, incidence.distance))
+
+
+def _takes_normals(visibility) -> bool:
+    """Whether a visibility callable accepts ``normals=`` (older ones take three arguments)."""
+    import inspect
+
+    try:
+        parameters = inspect.signature(visibility).parameters.values()
+    except (TypeError, ValueError):
+        return False
+    return any(p.name == "normals" or p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters)
 
 
 def _shadowed(value, visible):
@@ -321,10 +340,12 @@ def _shadowed(value, visible):
 
 
 class _Surface:
-    """The shading points of one :func:`shade` call: positions, unit normals, unit views."""
+    """The shading points of one :func:`shade` call: positions, unit (shading) normals, unit
+    views, and the geometric normals that shadow rays leave along."""
 
-    def __init__(self, position, normal, view, count):
+    def __init__(self, position, normal, view, count, geometric_normal=None):
         self.position, self.normal, self.view, self.count = position, normal, view, count
+        self.geometric_normal = normal if geometric_normal is None else geometric_normal
 
 
 class _MaterialValues:
@@ -393,13 +414,13 @@ class OpenGLConvention:
     def point_light(self, mat, light, surface, context):
         incidence = _incidence(light, surface.position)
         spot = _spot_opengl(light, incidence.to_light, light.exponent or 0.0) if isinstance(light, SpotLight) else 1.0
-        visible = _visible(context.visibility, surface.position, incidence)
+        visible = _visible(context.visibility, surface.position, incidence, surface.geometric_normal)
         return self._term(mat, light, surface.normal, surface.view, incidence, spot, incidence.positional, 1.0,
                           visible)
 
     def area_light(self, mat, light, surface, context):
         pairs = _AreaPairs(light, surface, lambda p: p.quadrature_points(light))
-        visible = _visible(context.visibility, pairs.position, pairs.incidence)
+        visible = _visible(context.visibility, pairs.position, pairs.incidence, pairs.geometric_normal)
         term = self._term(mat, light, pairs.normal, pairs.view, pairs.incidence, 1.0, False,
                           _scalar(1.0 / pairs.sample_count), visible)
         return dr.block_sum(term, pairs.sample_count)
@@ -491,7 +512,7 @@ class ChainConvention:
         if isinstance(light, SpotLight):
             spot = sw.pick("light_shapes", _spot_own(light, incidence.to_light),
                            _spot_opengl(light, incidence.to_light, light.lecture_exponent))
-        visible = _visible(context.visibility, surface.position, incidence) if sw.needed("shadows") else None
+        visible = _visible(context.visibility, surface.position, incidence, surface.geometric_normal) if sw.needed("shadows") else None
         return self._light_term(sw, mat, light, surface.normal, surface.view, incidence, spot, 1.0, 1.0,
                                 visible, context)
 
@@ -523,7 +544,7 @@ class ChainConvention:
         incidence = pairs.incidence
         # Radiometric units: a patch of A/S of a Lambertian emitter has intensity L_e (A/S) cos(theta_e).
         emitter_scale = sw.pick("radiometric", incidence.cos_emitter * _scalar(light.area), 1.0)
-        visible = _visible(context.visibility, pairs.position, incidence) if sw.needed("shadows") else None
+        visible = _visible(context.visibility, pairs.position, incidence, pairs.geometric_normal) if sw.needed("shadows") else None
         term = self._light_term(sw, mat.at(pairs.point_index), light, pairs.normal, pairs.view, incidence, 1.0,
                                 emitter_scale, _scalar(1.0 / pairs.sample_count), visible, context)
         return dr.block_sum(term, pairs.sample_count)
@@ -590,6 +611,7 @@ class ChainConvention:
         point_index = pair // dr.opaque(mi.UInt32, samples)
         p = dr.gather(mi.Point3f, surface.position, point_index)
         n = dr.gather(mi.Vector3f, surface.normal, point_index)
+        geometric_n = dr.gather(mi.Vector3f, surface.geometric_normal, point_index)
         v = dr.gather(mi.Vector3f, surface.view, point_index)
         ids = dr.gather(mi.UInt32, context.point_ids(count), point_index) * samples + \
             (pair - point_index * dr.opaque(mi.UInt32, samples))
@@ -615,7 +637,8 @@ class ChainConvention:
         pdf = bsdf_pdf(local_light)
         valid = (cos_light > 0.0) & (pdf > 0.0)
         to_light = frame.to_world(local_light)
-        visible = mi.Bool(context.visibility(p, to_light, dr.full(mi.Float, dr.inf, dr.width(p))))
+        unbounded = dr.full(mi.Float, dr.inf, dr.width(p))  # the environment is at infinity
+        visible = _visible(context.visibility, p, _Incidence(to_light, unbounded, False), geometric_n)
         inv_pdf = dr.select(valid & visible, dr.rcp(dr.select(valid, pdf, 1.0)), 0.0)
 
         normal = mi.Vector3f(0.0, 0.0, 1.0)
@@ -640,7 +663,7 @@ class ChainConvention:
             env_dir, env_radiance, env_pdf = environment.sample(p, context.random_2d(ids, stream=context.next_stream()))
             env_local = frame.to_local(env_dir)
             env_valid = (mi.Frame3f.cos_theta(env_local) > 0.0) & (env_pdf > 0.0)
-            env_visible = env_valid & mi.Bool(context.visibility(p, env_dir, dr.full(mi.Float, dr.inf, dr.width(p))))
+            env_visible = env_valid & _visible(context.visibility, p, _Incidence(env_dir, unbounded, False), geometric_n)
             pdf_b = bsdf_pdf(env_local)
             env_term = brdf_cos(env_local) * env_radiance * dr.select(env_visible, dr.rcp(dr.select(env_valid, env_pdf + pdf_b, 1.0)), 0.0)
             estimate = estimate + env_term  # f L V w_e / p_e with w_e = p_e / (p_e + p_b)
@@ -722,7 +745,7 @@ def _check_inputs(material, lights, convention):
 
 
 def shade(position, normal, eye, material, lights, convention="lecture", visibility=None, *,
-          seed=None, env_samples=4, environment=None, lanes=None, reflectance=None):
+          seed=None, env_samples=4, environment=None, lanes=None, reflectance=None, geometric_normal=None):
     """The colour leaving N surface points towards the eye, under ``lights``.
 
     Parameters:
@@ -735,10 +758,14 @@ def shade(position, normal, eye, material, lights, convention="lecture", visibil
     - ``lights``: a list of lights from :mod:`phongvsphys.lights` (or one light).
     - ``convention``: ``"lecture"``, ``"opengl"``, ``"physical"`` (below), or a
       :class:`Factors` naming the physical corrections to apply to the lecture's equation.
-    - ``visibility``: optional ``visibility(points, to_light, distance) -> mi.Bool``, True
-      where the light is visible from ``points`` along unit ``to_light`` up to ``distance``
-      (``dr.inf`` for directional lights and the environment); called once per light, for an
-      area light once with all (point x sample) pairs flattened point-major into one array.
+    - ``visibility``: optional ``visibility(points, to_light, distance[, normals=]) -> mi.Bool``,
+      True where the light is visible from ``points`` along unit ``to_light`` up to
+      ``distance`` (``dr.inf`` for directional lights and the environment); called once per
+      light, for an area light once with all (point x sample) pairs flattened point-major into
+      one array. A callable that takes ``normals`` gets the points' geometric normals, to
+      offset the shadow ray's origin along them (:func:`phongvsphys.hack.make_visibility`).
+    - ``geometric_normal``: optional geometric normals (as ``normal``), passed to
+      ``visibility``; default ``normal`` (they differ on meshes with shading normals).
     - ``seed``: an integer switches on the Monte Carlo parts of the ``physical`` factors: the
       occluded environment (``env_samples`` directions per point; needs ``visibility``) and
       randomly shifted area-light samples. ``None`` (default): deterministic; the environment
@@ -819,7 +846,9 @@ def shade(position, normal, eye, material, lights, convention="lecture", visibil
     valid = (normal_length_sq > 0.0) & dr.isfinite(normal_length_sq)
     unit_normal = dr.select(valid, normal * dr.rsqrt(dr.select(valid, normal_length_sq, 1.0)), 0.0)
     view, _ = _unit_and_length(mi.Vector3f(eye_points - points))
-    surface = _Surface(points, unit_normal, view, count)
+    if geometric_normal is not None:
+        geometric_normal = _to_array3(geometric_normal, mi.Vector3f, "geometric_normal", count)
+    surface = _Surface(points, unit_normal, view, count, geometric_normal)
     mat = _MaterialValues(material, reflectance)
     factors = conv.factors if isinstance(conv, ChainConvention) else Factors()
     if lanes is not None and not isinstance(conv, ChainConvention):

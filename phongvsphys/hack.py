@@ -338,6 +338,13 @@ class GBuffer:
     spp: int
     interaction: object = None
 
+    @property
+    def geometric_normal(self):
+        """The geometric normal of each hit (``mi.Vector3f``), which shadow rays leave along."""
+        import mitsuba as mi
+
+        return mi.Vector3f(self.interaction.n)
+
 
 def _check_count(value, name: str) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
@@ -410,28 +417,41 @@ def gbuffer(scene, spp: int = 1, seed: int = 0) -> GBuffer:
 # --------------------------------------------------------------------------------------
 
 def make_visibility(scene):
-    """A ``visibility(points, to_light, distance) -> mi.Bool`` callable for :func:`shade`.
+    """A ``visibility(points, to_light, distance, normals=None) -> mi.Bool`` callable for :func:`shade`.
 
     It traces shadow rays with ``scene.ray_test``: True where nothing lies between a point
-    and the light. The callable only gets points and directions, not normals, so instead of
-    Mitsuba's offset along the normal (``spawn_ray_to``) the ray starts a little along
-    ``to_light``: ``(1 + max|p|) * RayEpsilon``, Mitsuba's own offset scale; shade only asks
-    about lit directions (N.L > 0), where this leaves the surface. The ray stops short of
-    the light by Mitsuba's ``ShadowEpsilon`` (relative), so an area light's own surface, where
-    the sample point lies, does not count as an occluder. ``distance = inf`` (directional
-    lights) tests the whole ray.
+    and the light. With ``normals`` (the points' geometric normals; :func:`shade` passes
+    them) the ray leaves the surface as Mitsuba's ``Interaction::spawn_ray_to`` does: its
+    origin is moved ``(1 + max|p|) * RayEpsilon`` along the normal, on the light's side, and
+    the ray aims at the light from there, so the origin is a full ray-epsilon off the surface
+    whatever N.L is (an offset along L would leave it only ``offset * N.L`` off, and a sphere
+    shadows itself at its terminator). Without normals the offset is along ``to_light``.
+    The ray stops short of the light by Mitsuba's ``ShadowEpsilon`` (relative), so an area
+    light's own surface, where the sample point lies, does not count as an occluder.
+    ``distance = inf`` (directional lights, the environment) tests the whole ray.
     """
     import drjit as dr
     import mitsuba as mi
 
     ray_epsilon, shadow_epsilon = float(mi.math.RayEpsilon), float(mi.math.ShadowEpsilon)
 
-    def visibility(points, to_light, distance):
+    def visibility(points, to_light, distance, normals=None):
         points, to_light, distance = mi.Point3f(points), mi.Vector3f(to_light), mi.Float(distance)
         magnitude = dr.maximum(dr.maximum(dr.abs(points.x), dr.abs(points.y)), dr.abs(points.z))
         offset = (1.0 + magnitude) * ray_epsilon
-        ray = mi.Ray3f(points + offset * to_light, to_light)
-        ray.maxt = dr.select(dr.isinf(distance), dr.inf, distance * (1.0 - shadow_epsilon) - offset)
+        infinite = dr.isinf(distance)
+        if normals is None:
+            origin = points + offset * to_light
+            direction, length = to_light, distance - offset
+        else:
+            normals = mi.Vector3f(normals)
+            origin = points + normals * dr.mulsign(offset, dr.dot(normals, to_light))
+            target = points + to_light * dr.select(infinite, 0.0, distance)
+            towards = target - origin
+            length = dr.norm(towards)
+            direction = dr.select(infinite | (length <= 0.0), to_light, towards / length)
+        ray = mi.Ray3f(origin, direction)
+        ray.maxt = dr.select(infinite, dr.inf, length * (1.0 - shadow_epsilon))
         return ~scene.ray_test(ray, ray.maxt > 0.0)
 
     return visibility
@@ -607,6 +627,7 @@ class HackRenderer:
             colour = shade(dr.gather(mi.Point3f, gb.position, rays), dr.gather(mi.Vector3f, gb.normal, rays),
                            dr.gather(mi.Point3f, gb.eye, rays), material, self.lights,
                            convention=shading, visibility=visibility,
+                           geometric_normal=dr.gather(mi.Vector3f, gb.geometric_normal, rays),
                            seed=None if mc_seed is None else mc_seed + 31 * group, env_samples=self.env_samples,
                            environment=self.environment, reflectance=self._reflectance(textures, rays))
             dr.scatter(radiance, mi.Color3f(colour), rays)
@@ -654,6 +675,7 @@ class HackRenderer:
             colour = shade(dr.gather(mi.Point3f, gb.position, ray), dr.gather(mi.Vector3f, gb.normal, ray),
                            dr.gather(mi.Point3f, gb.eye, ray), material, self.lights,
                            convention=Factors(traced=True), visibility=self.visibility,
+                           geometric_normal=dr.gather(mi.Vector3f, gb.geometric_normal, ray),
                            seed=None if mc_seed is None else mc_seed + 31 * group, env_samples=self.env_samples,
                            environment=self.environment, lanes=lanes, reflectance=self._reflectance(textures, ray))
             dr.scatter(radiance, mi.Color3f(colour), combination * dr.opaque(mi.UInt32, total) + ray)

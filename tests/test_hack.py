@@ -7,8 +7,8 @@ surfaces under point, spot, directional and area lights. Two ways:
 - Delta lights (point, spot, directional): ``render_hack`` draws its primary rays exactly as
   Mitsuba's integrators do (same sampler, seed, spp, sample order), and the ``direct``
   integrator's estimate for a delta light is deterministic given the ray. So the two images
-  must agree to float precision, except for the odd shadow-boundary sample (the shadow ray
-  starts a ray-epsilon along L rather than along N; see ``make_visibility``).
+  must agree to float precision, except for the odd shadow-boundary sample (a shadow ray
+  grazing an occluder's silhouette, decided differently by a ray-epsilon).
 - Area lights: Mitsuba's estimate is noisy. The ``direct`` integrator's own ``sample()`` is
   run on the very primary rays render_hack uses, many times with independent samplers, and
   averaged; what is left is Monte Carlo noise (about 0.3% per pixel here) and the
@@ -689,3 +689,37 @@ def test_bad_arguments_are_named(tmp_path):
         render_hack(path, area_samples=2.5)
     with pytest.raises(ValueError, match="scene must be"):
         render_hack(42)
+
+
+@pytest.mark.parametrize("light_kind", ["directional", "point"])
+def test_shadow_rays_from_the_terminator_never_hit_their_own_sphere(light_kind):
+    """Shadow acne at the terminator (issue 20, item 1): 20,000 of Mitsuba's own hit points on a
+    lone sphere where 0 < N.L < 0.02 are all visible from the light. An origin offset along L
+    leaves a point only about ``offset * N.L`` off the surface, less than the hit point's own
+    rounding there, so the sphere hit itself at some of them; Mitsuba's offset along the
+    geometric normal (``spawn_ray_to``) keeps a full ray-epsilon whatever N.L is. The check
+    holds for a geometric reason, not for a CPU's rounding: it holds on every point."""
+    import drjit as dr
+    import mitsuba as mi
+    from phongvsphys.hack import make_visibility
+
+    scene = _lone_sphere_scene()
+    count = 20_000
+    rng = np.random.default_rng(1)
+    # Rays along -y onto the sphere's side, aimed at heights z with N.z in (0, 0.02).
+    x = rng.uniform(-0.9, 0.9, count)
+    z = rng.uniform(1e-6, 0.02, count) * np.sqrt(1.0 - x * x)
+    origin = mi.Point3f(mi.Float(x), mi.Float(np.full(count, 5.0)), mi.Float(z))
+    si = scene.ray_intersect(mi.Ray3f(origin, mi.Vector3f(0.0, -1.0, 0.0)))
+    assert bool(dr.all(si.is_valid()))
+    if light_kind == "directional":  # a light straight above: N.L = N.z
+        to_light, distance = mi.Vector3f(0.0, 0.0, 1.0) + dr.zeros(mi.Vector3f, count), dr.full(mi.Float, dr.inf, count)
+    else:  # a point light far above, N.L close to N.z
+        offset = mi.Point3f(0.0, 0.0, 1000.0) - si.p
+        distance = dr.norm(offset)
+        to_light = offset / distance
+    n_dot_l = np.asarray(dr.dot(si.n, to_light))
+    lit = n_dot_l > 0.0
+    assert lit.sum() > 0.9 * count and np.quantile(n_dot_l[lit], 0.1) < 3e-3
+    visible = np.asarray(make_visibility(scene)(si.p, to_light, distance, normals=si.n))
+    assert visible[lit].all(), f"{(~visible[lit]).sum()} of {lit.sum()} lit terminator points shadow themselves"
