@@ -12,7 +12,7 @@ ANALYZE_BSDFS = 'diffuse:reflectance=0.5' \
                 'roughconductor:distribution=ggx,alpha=0.1,material=Au' \
                 'roughplastic:alpha=0.2,diffuse_reflectance=0.6/0.3/0.2'
 
-.PHONY: setup report test bench clean
+.PHONY: setup report test test-fast bench clean
 
 setup:
 	@bash .ci/setup.sh
@@ -27,6 +27,10 @@ report: setup
 
 test: setup
 	$(PY) -m pytest -q
+
+# The edit-and-test loop: everything but the tests marked slow (under a minute on 2 cores).
+test-fast: setup
+	$(PY) -m pytest -q -m "not slow"
 
 bench: setup
 	$(PVP) bench

@@ -498,6 +498,11 @@ def budget(scene, width: int | None = None, height: int | None = None, spp: int 
     renderer = HackRenderer(phong_scene, spp=source.spp, seed=int(seed), area_samples=area_samples,
                             env_samples=env_samples, **lecture)
     timings["gbuffer"] = time.perf_counter() - t0
+    masks = _masks(renderer)
+    if not masks.objects.any():
+        # Every figure is a mean over the object pixels: without one there is nothing to compare.
+        raise ValueError(f"no object of {source.label} is visible from its camera (every pixel is background "
+                         f"or an emitter): nothing to compare")
     t0 = time.perf_counter()
     # All the hack's steps in one kernel per material, sharing the G-buffer and random numbers.
     images = renderer.render_combinations([HACK_STEPS[1:k + 1] for k in range(len(HACK_STEPS))])
@@ -517,7 +522,6 @@ def budget(scene, width: int | None = None, height: int | None = None, spp: int 
     timings["noise_floor_renders"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    masks = _masks(renderer)
     noise_floor = metrics.masked_figures(steps[-1].image, physical_reseeded, masks.objects, exposure_match=False)
     direct, full_hack = steps[len(HACK_STEPS)].image, steps[len(HACK_STEPS) - 1].image
     if validation_spp > source.spp:  # the validation's own renders, with enough samples to test

@@ -1,8 +1,91 @@
-"""Shared fixtures: every test runs in a known Mitsuba variant with phongvsphys's plugins."""
+"""Shared fixtures: every test runs in a known Mitsuba variant with phongvsphys's plugins.
+
+Markers (registered in ``pyproject.toml``) name what a test needs beyond the package:
+
+- ``needs_browser``: Chromium and chromedriver on the PATH, and selenium (tests/test_browser.py);
+- ``needs_osmesa``: Mesa's off-screen OpenGL (libOSMesa) and PyOpenGL (tests/test_opengl_mesa.py);
+- ``needs_llvm_pair``: a libLLVM that drjit aborts on *and* one it runs on (the probe's checks);
+- ``needs_new_llvm``: a libLLVM that drjit runs on (>= 16);
+- ``needs_drjit_1_5``: checks written for drjit 1.5's libLLVM requirements;
+- ``slow``: left out of the fast tier (``make test-fast``).
+
+A test whose need the machine lacks is skipped with the reason. ``.ci/setup.sh`` installs all
+of them, so on the README's set-up nothing skips: ``.ci/run`` sets ``PHONGVSPHYS_NO_SKIPS=1``,
+which makes a missing need an error instead of a skip.
+"""
+
+import ctypes.util
+import importlib.util
+import os
+import shutil
 
 import phongvsphys  # first: picks a libLLVM that does not abort drjit
+from phongvsphys import backend
 
 import pytest
+
+
+def browser_missing() -> str | None:
+    """Why the browser tests cannot run here, or ``None``."""
+    missing = [name for name in ("chromium", "chromedriver") if shutil.which(name) is None]
+    if importlib.util.find_spec("selenium") is None:
+        missing.append("the Python package selenium")
+    return f"needs {', '.join(missing)} (.ci/setup.sh installs them)" if missing else None
+
+
+def osmesa_missing() -> str | None:
+    """Why the Mesa reference tests cannot run here, or ``None``."""
+    missing = []
+    if ctypes.util.find_library("OSMesa") is None:
+        missing.append("libOSMesa (Debian libosmesa6)")
+    if importlib.util.find_spec("OpenGL") is None:
+        missing.append("the Python package PyOpenGL")
+    return f"needs {', '.join(missing)} (.ci/setup.sh installs them)" if missing else None
+
+
+def llvm_pair_missing() -> str | None:
+    """Why the checks that need an aborting and a working libLLVM cannot run here, or ``None``."""
+    libraries = backend._candidate_libraries()
+    bad = [lib for lib in libraries if backend.known_to_fail(lib)]
+    good = [lib for lib in libraries if not backend.known_to_fail(lib)]
+    if bad and good:
+        return None
+    return (f"needs a libLLVM that drjit aborts on (< 16) and one it runs on (>= 16); found "
+            f"{libraries or 'none'}")
+
+
+def new_llvm_missing() -> str | None:
+    libraries = [lib for lib in backend._candidate_libraries() if not backend.known_to_fail(lib)]
+    return None if libraries else "needs a libLLVM >= 16 for drjit's LLVM backend (.ci/setup.sh installs libllvm19)"
+
+
+def drjit_1_5_missing() -> str | None:
+    import drjit
+
+    return None if drjit.__version__.startswith("1.5") else \
+        f"written for drjit 1.5's libLLVM requirements, found drjit {drjit.__version__}"
+
+
+NEEDS = {"needs_browser": browser_missing, "needs_osmesa": osmesa_missing,
+         "needs_llvm_pair": llvm_pair_missing, "needs_new_llvm": new_llvm_missing,
+         "needs_drjit_1_5": drjit_1_5_missing}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Skip a test whose need is missing, with the reason; with ``PHONGVSPHYS_NO_SKIPS=1``
+    (what ``.ci/run`` sets: the README's set-up installs every need) refuse to run instead."""
+    reasons = {}
+    for item in items:
+        for marker, why_missing in NEEDS.items():
+            if item.get_closest_marker(marker) is not None:
+                if marker not in reasons:
+                    reasons[marker] = why_missing()
+                if reasons[marker]:
+                    item.add_marker(pytest.mark.skip(reason=reasons[marker]))
+    missing = {marker: why for marker, why in reasons.items() if why}
+    if missing and os.environ.get("PHONGVSPHYS_NO_SKIPS") == "1":
+        raise pytest.UsageError("PHONGVSPHYS_NO_SKIPS=1 but this machine lacks what tests need: " +
+                                "; ".join(f"{marker}: {why}" for marker, why in sorted(missing.items())))
 
 
 @pytest.fixture(autouse=True)
@@ -16,3 +99,4 @@ def private_cache(tmp_path, monkeypatch):
     """A cache folder of the test's own (``$XDG_CACHE_HOME``), so that no test reads fits or
     albedos an earlier run cached: a cached result would test nothing."""
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    return tmp_path / "cache"

@@ -17,7 +17,14 @@ from phongvsphys.report import QUICK_SIZE, QUICK_SPP, build_report
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = [str(ROOT / "scenes" / "phong_spheres.xml"), str(ROOT / "scenes" / "lecture_point.xml")]
-CHROMIUM, CHROMEDRIVER = "/usr/bin/chromium", "/usr/bin/chromedriver"
+pytestmark = pytest.mark.needs_browser  # conftest: skipped, with the reason, without Chromium
+
+
+def _binaries():
+    """Chromium and its WebDriver, wherever the PATH has them."""
+    import shutil
+
+    return shutil.which("chromium"), shutil.which("chromedriver")
 
 
 @pytest.fixture(scope="module")
@@ -29,14 +36,15 @@ def page(tmp_path_factory):
     phongvsphys.set_variant("llvm_ad_rgb")
     out = tmp_path_factory.mktemp("browser") / "report"
     build_report(SCENES, out, size=QUICK_SIZE, spp=QUICK_SPP)
+    chromium, chromedriver = _binaries()
     options = webdriver.ChromeOptions()
-    options.binary_location = CHROMIUM
+    options.binary_location = chromium
     for argument in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
                      "--no-first-run", f"--user-data-dir={tempfile.mkdtemp(prefix='chromium-')}",
                      "--window-size=1280,1600"):
         options.add_argument(argument)
     options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
+    driver = webdriver.Chrome(service=Service(chromedriver), options=options)
     try:
         driver.get((out / "index.html").as_uri())
         wait_for_images(driver)

@@ -3,7 +3,6 @@
 import json
 import math
 import re
-import time
 import xml.etree.ElementTree as ET
 
 import phongvsphys  # noqa: F401  (first: libLLVM choice)
@@ -65,7 +64,7 @@ def test_fit_prints_parameters_and_writes_a_loadable_xml_snippet(tmp_path, capsy
         assert mi.traverse(shape.bsdf())["exponent.value"][0] == pytest.approx(row["fitted_exponent"], rel=1e-4)
 
 
-def test_fit_all_writes_table_and_figures(tmp_path, capsys):
+def test_fit_all_writes_table_and_figures(tmp_path, capsys, monkeypatch):
     out = tmp_path / "fit"
     status, stdout, stderr = run(["fit", "--all", "--quick", "--out", str(out)], capsys)
     assert status == 0, stderr
@@ -104,11 +103,19 @@ def test_fit_all_writes_table_and_figures(tmp_path, capsys):
     assert len(list((out / "lobes").glob("*.png"))) == 15
     # A second run with nothing changed (what a second `make report` does): the table, every
     # figure and every fit are up to date, so nothing is fitted, drawn or written.
+    # Any fit would call one of these two: make them fail, so that the check is of behaviour
+    # (nothing is refitted), not of the machine's speed.
+    from phongvsphys.commands import fit as fit_command
+
+    def no_refit(*args, **kwargs):
+        raise AssertionError("a second fit --all with nothing changed fitted again")
+
+    monkeypatch.setattr(fit_command, "_fit_one_uncached", no_refit)
+    monkeypatch.setattr(fit_command, "_image_fit_uncached", no_refit)
     before = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
-    started = time.perf_counter()
     status, stdout, stderr = run(["fit", "--all", "--quick", "--out", str(out)], capsys)
     assert status == 0, stderr
-    assert "up to date" in stdout and time.perf_counter() - started < 10.0
+    assert "up to date" in stdout
     assert {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()} == before
     assert json.loads((out / "fit_table.json").read_text())["rows"] == table["rows"]
 

@@ -99,6 +99,7 @@ def test_item2_cache_key_follows_the_library_file_and_drjit_build(tmp_path):
     assert len({first, second, backend._cache_key(str(lib))}) == 3
 
 
+@pytest.mark.needs_llvm_pair
 def test_item2_forged_cache_marking_15_good_and_19_bad_does_not_abort(tmp_path):
     """The review's case: a cache marking the aborting library good and the working one bad.
     The child must still choose a working libLLVM and run a min/max kernel."""
@@ -552,3 +553,27 @@ def test_item15_scene_named_like_the_reports_own_files(tmp_path, name):
     assert data["scenes"][0]["name"] == f"{stem}-2"
     assert (out / "index.html").is_file() and (out / "report.json").is_file()
     assert (out / f"{stem}-2").is_dir()
+
+
+# ======================================================================================
+# Issue 20, part 2: the hostile review of the new surfaces (item numbers as in the issue)
+# ======================================================================================
+
+def looking_away(text: str) -> str:
+    """The scene with its camera turned to look away from every shape."""
+    start = text.index("<lookat")
+    end = text.index("/>", start) + 2
+    return text[:start] + '<lookat origin="0, 0, 4" target="0, 0, 10" up="0, 1, 0"/>' + text[end:]
+
+
+def test_review2_item12_a_scene_whose_camera_sees_no_object_is_named_not_a_keyerror(tmp_path):
+    """No material in view: budget() says so in one sentence naming the scene (was ``KeyError:
+    'masks'``), and in a report the other scenes still render."""
+    away = write_scene(tmp_path / "scenes", "away.xml", looking_away(POINT_SCENE))
+    with pytest.raises(ValueError, match="no object .*visible"):
+        error_budget.budget(str(away), **TINY)
+    good = write_scene(tmp_path / "scenes", "good.xml")
+    data = build_report([str(away), str(good)], tmp_path / "out", **TINY)
+    assert data["failed"] == [str(away)]
+    entries = {entry["name"]: entry for entry in data["scenes"]}
+    assert "no object" in entries["away"]["error"] and entries["good"].get("status") != "failed"

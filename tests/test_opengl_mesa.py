@@ -21,8 +21,8 @@ test in test_evaluator.py).
 Mesa runs in a child process (``tests/mesa_worker.py``): libOSMesa links libLLVM 15 while
 drjit runs on libLLVM 19, and two LLVMs in one process clash.
 
-Mesa and PyOpenGL are required: this module fails, not skips, without them
-(``.ci/setup.sh`` installs libosmesa6, the ``test`` extra PyOpenGL).
+Mesa and PyOpenGL are needed: without them this module is skipped with the reason (marker
+``needs_osmesa``; ``.ci/setup.sh`` installs libosmesa6, the ``test`` extra PyOpenGL).
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from phongvsphys.evaluator import shade
 from phongvsphys.lights import AmbientLight, DirectionalLight, Material, PointLight, SpotLight
@@ -44,6 +45,8 @@ TOLERANCE = 1e-5
 #: Points this close to a discontinuity (N.L = 0, a spot's cutoff, N.H = 0 for a shininess
 #: below 1) are left out: float32 rounding may put the two sides on different branches.
 MARGIN = 1e-3
+pytestmark = pytest.mark.needs_osmesa
+
 FEEDBACK_FLOATS_PER_POINT = 8  # GL_POINT_TOKEN, x, y, z, r, g, b, a
 
 
