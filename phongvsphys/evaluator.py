@@ -55,9 +55,16 @@ def _point(xyz):
 
 
 def _unit_and_length(v):
-    """``(v / |v|, |v|)``; the zero vector gives ``(0, 0)`` instead of NaN."""
-    length = dr.norm(v)
-    return v * dr.rcp(dr.maximum(length, 1e-30)), length
+    """``(v / |v|, |v|)``; the zero vector gives ``(0, 0)`` instead of NaN.
+
+    The vector is divided by its largest component first, so that no square overflows
+    float32: ``|v|`` is finite (and the direction exact) for every finite ``v``, up to
+    3.4e38 / sqrt(3) per component, where a plain norm overflows from about 1.8e19.
+    """
+    largest = dr.maximum(dr.maximum(dr.abs(v.x), dr.abs(v.y)), dr.abs(v.z))
+    scaled = v * dr.rcp(dr.maximum(largest, 1e-30))
+    scaled_length = dr.norm(scaled)  # in [1, sqrt(3)] unless v = 0
+    return scaled * dr.rcp(dr.maximum(scaled_length, 1e-30)), scaled_length * largest
 
 
 def _sum_colours(colours):
@@ -842,9 +849,9 @@ def shade(position, normal, eye, material, lights, convention="lecture", visibil
     eye_points = _eye_points(eye, count)
 
     # Degenerate normals: black. Normalising by a guarded length keeps NaN out of every term.
-    normal_length_sq = dr.squared_norm(normal)
-    valid = (normal_length_sq > 0.0) & dr.isfinite(normal_length_sq)
-    unit_normal = dr.select(valid, normal * dr.rsqrt(dr.select(valid, normal_length_sq, 1.0)), 0.0)
+    unit_normal, normal_length = _unit_and_length(normal)
+    valid = (normal_length > 0.0) & dr.isfinite(normal_length)
+    unit_normal = dr.select(valid, unit_normal, 0.0)
     view, _ = _unit_and_length(mi.Vector3f(eye_points - points))
     if geometric_normal is not None:
         geometric_normal = _to_array3(geometric_normal, mi.Vector3f, "geometric_normal", count)

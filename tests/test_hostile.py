@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 from urllib.parse import unquote, urljoin
 
+import numpy as np
 import pytest
 
 from phongvsphys import backend, cli, error_budget, output, report
@@ -577,3 +578,27 @@ def test_review2_item12_a_scene_whose_camera_sees_no_object_is_named_not_a_keyer
     assert data["failed"] == [str(away)]
     entries = {entry["name"]: entry for entry in data["scenes"]}
     assert "no object" in entries["away"]["error"] and entries["good"].get("status") != "failed"
+
+
+@pytest.mark.parametrize("scale", [1e19, 1e20, 1e30, 1e37])
+def test_review2_item30_shade_is_finite_and_scale_free_for_huge_finite_positions(scale):
+    """Positions of 1e20 (float32 squares them past 3.4e38) gave NaN. Under ambient and
+    directional light only directions matter, so a scene scaled by ``scale`` (points, eye,
+    and normals of length ``scale``) shades exactly as at scale 1; a point light as far
+    away (quadratic ``f_att``, or ``1/d^2``) contributes nothing and nothing turns NaN."""
+    from phongvsphys import AmbientLight, DirectionalLight, Material, PointLight, shade
+
+    material = Material(ambient=0.1, diffuse=0.6, specular=0.3, shininess=40.0)
+    points = np.array([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.0, 0.3, -0.2]])
+    normals = np.array([[0.0, 0.0, 1.0], [0.0, 0.6, 0.8], [0.3, 0.0, 0.9]])
+    eye = np.array([0.2, 0.5, 3.0])
+    lights = [AmbientLight(0.2), DirectionalLight((0.3, -1.0, -1.0), 1.0)]
+    far_light = PointLight(tuple(scale * np.array([0.0, 1.0, 2.0])), 10.0, attenuation=(1.0, 0.0, 1.0))
+    for convention in ("lecture", "opengl", "physical"):
+        reference = shade(points, normals, eye, material, lights, convention=convention)
+        assert np.all(reference > 0.0)
+        scaled = shade(points * scale, normals * scale, eye * scale, material, lights, convention=convention)
+        np.testing.assert_allclose(scaled, reference, rtol=1e-5, err_msg=convention)
+        with_far_light = shade(points * scale, normals, eye * scale, material, lights + [far_light],
+                               convention=convention)
+        np.testing.assert_allclose(with_far_light, reference, rtol=1e-5, err_msg=convention)
