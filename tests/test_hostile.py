@@ -602,3 +602,27 @@ def test_review2_item30_shade_is_finite_and_scale_free_for_huge_finite_positions
         with_far_light = shade(points * scale, normals, eye * scale, material, lights + [far_light],
                                convention=convention)
         np.testing.assert_allclose(with_far_light, reference, rtol=1e-5, err_msg=convention)
+
+
+@pytest.mark.parametrize("meta, arrays", [
+    ({"x": 1}, {}),                                                   # KeyError 'fit' before
+    ({"row": {}, "fit": {"diffuse": 5}, "residual": {}}, {}),         # TypeError / KeyError
+    ({"row": {}, "fit": {}, "residual": {}}, {"loss_history": np.zeros(3)}),
+])
+def test_review2_item16_a_fit_cache_entry_with_foreign_contents_is_a_miss(tmp_path, capsys, monkeypatch, meta, arrays):
+    """A valid ``.npz`` with the wrong contents under a fit's key is a miss (the README says a
+    foreign entry is one), not ``KeyError: 'fit'``: the fit runs again and the entry is healed."""
+    import phongvsphys.fitting.cache as fit_cache
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    argv = ["fit", "phong:exponent=30,lobe=blinn,diffuse_reflectance=0.2,specular_reflectance=0.3",
+            "--quick", "--lobe", "blinn", "--json", str(tmp_path / "fit.json")]
+    assert cli.main(argv) == 0, capsys.readouterr().err
+    first = json.loads((tmp_path / "fit.json").read_text())
+    entries = list(fit_cache.default_cache_dir().glob("*.npz"))
+    assert entries
+    for entry in entries:
+        np.savez(entry, meta=json.dumps(meta), **arrays)
+    assert cli.main(argv) == 0, capsys.readouterr().err
+    assert json.loads((tmp_path / "fit.json").read_text())[0]["fitted_exponent"] == first[0]["fitted_exponent"]
+    assert cli.main(argv) == 0  # the healed entry reads back

@@ -29,6 +29,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Optional
 
+import numpy as np
 import typer
 
 from ..errors import UserError
@@ -83,9 +84,9 @@ def fit_one(spec, lobe: str, settings, grid, unconstrained: bool = True, cache=N
     """
     bsdf = spec.load()
     key = _fit_key(spec, lobe, settings, grid, unconstrained)
-    entry = cache.get(key) if cache is not None else None
+    entry = cache.get(key, read=_from_cache) if cache is not None else None
     if entry is not None:
-        return dict(_from_cache(*entry), bsdf=bsdf, cached=True)
+        return dict(entry, bsdf=bsdf, cached=True)
     result = _fit_one_uncached(spec, bsdf, lobe, settings, grid, unconstrained)
     if cache is not None:
         cache.put(key, *_to_cache(result))
@@ -153,17 +154,21 @@ def _to_cache(result: dict) -> tuple[dict, dict]:
 
 
 def _from_cache(meta: dict, arrays: dict) -> dict:
-    """The inverse of :func:`_to_cache` (without the target BSDF)."""
+    """The inverse of :func:`_to_cache` (without the target BSDF). Raises ``KeyError`` /
+    ``TypeError`` / ``ValueError`` for an entry of another layout (the cache's miss)."""
     from .. import fitting
 
-    f = meta["fit"]
-    params = fitting.PhongParams(tuple(f["diffuse"]), tuple(f["specular"]), f["exponent"], f["lobe"])
-    fit = fitting.PhongFit(params, f["error"], f["relative_error"], f["reference_norm"], arrays["loss_history"],
-                           f["starts"], f["seconds"])
+    f, row = meta["fit"], meta["row"]
+    if not isinstance(row, dict) or "lobe" not in row:
+        raise ValueError("not a table row")
+    colour = lambda values: tuple(float(c) for c in values)  # noqa: E731
+    params = fitting.PhongParams(colour(f["diffuse"]), colour(f["specular"]), float(f["exponent"]), str(f["lobe"]))
+    fit = fitting.PhongFit(params, float(f["error"]), float(f["relative_error"]), float(f["reference_norm"]),
+                           np.asarray(arrays["loss_history"], dtype=float), int(f["starts"]), float(f["seconds"]))
     residual = fitting.ResidualMap(arrays["theta_h_edges"], arrays["theta_d_edges"], arrays["share"],
                                    meta["residual"]["regions"], meta["residual"]["underestimated"],
                                    meta["residual"]["peak_half_width_deg"])
-    return {"row": meta["row"], "fit": fit, "residual": residual}
+    return {"row": row, "fit": fit, "residual": residual}
 
 
 def _fit_one_uncached(spec, bsdf, lobe: str, settings, grid, unconstrained: bool) -> dict:
@@ -355,7 +360,7 @@ def run_image_fit(out: Path, quick: bool, settings, grid, echo=print, cache=None
     spec = bsdf_spec.parse_bsdf_spec(IMAGE_FIT_TARGET)
     img_settings = _image_fit_settings(quick)
     key = _image_fit_key(spec, settings, grid, img_settings)
-    entry = cache.get(key) if cache is not None else None
+    entry = cache.get(key, read=_image_fit_from_cache) if cache is not None else None
     if entry is None:
         summary, images = _image_fit_uncached(spec, settings, grid, img_settings)
         if cache is not None:
@@ -375,6 +380,18 @@ def run_image_fit(out: Path, quick: bool, settings, grid, echo=print, cache=None
     if step is not None:
         step(f"image-space fit of {spec.label}" + (" cached" if entry is not None else f" {summary['seconds']:.1f} s"))
     return summary
+
+
+def _image_fit_from_cache(summary: dict, images: dict) -> tuple[dict, dict]:
+    """A cached image fit, checked to hold what :func:`run_image_fit` reads (else a miss)."""
+    for name in ("reference", "fitted", "brdf_fit", "loss_history"):
+        if not isinstance(images[name], np.ndarray):
+            raise TypeError(name)
+    for name in ("relative_rmse", "brdf_fit_relative_rmse", "noise_floor_relative_rmse", "seconds"):
+        float(summary[name])
+    for name in ("diffuse", "specular", "exponent"):
+        summary["params"][name]
+    return summary, images
 
 
 def _image_fit_uncached(spec, settings, grid, img_settings) -> tuple[dict, dict]:

@@ -67,8 +67,13 @@ class FitCache:
     def _path(self, key: str) -> Path:
         return self.folder / f"{key}.npz"
 
-    def get(self, key: str) -> tuple[dict, dict[str, np.ndarray]] | None:
-        """The entry stored under ``key``, or ``None`` (missing, disabled, or unreadable)."""
+    def get(self, key: str, read=None):
+        """The entry stored under ``key``, or ``None`` (missing, disabled, or unreadable).
+
+        ``read``: optional ``read(meta, arrays) -> value`` that rebuilds what was cached; the
+        entry is then ``read``'s value, and an entry it cannot read (a foreign or older layout:
+        a missing key, a wrong type) is a miss too, never an error.
+        """
         if not self.enabled:
             return None
         try:
@@ -77,7 +82,14 @@ class FitCache:
                 arrays = {name: np.array(data[name]) for name in data.files if name != "meta"}
         except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
             return None
-        return (meta, arrays) if isinstance(meta, dict) else None
+        if not isinstance(meta, dict):
+            return None
+        if read is None:
+            return meta, arrays
+        try:
+            return read(meta, arrays)
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError):
+            return None
 
     def put(self, key: str, meta: dict, arrays: dict[str, np.ndarray] | None = None) -> None:
         """Store ``meta`` (JSON-ready) and ``arrays`` under ``key``, atomically (a temporary
