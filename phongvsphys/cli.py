@@ -8,6 +8,7 @@ missing file) prints one line ``phongvsphys: error: ...`` and exits with status 
 from __future__ import annotations
 
 import sys
+import warnings
 
 import typer
 
@@ -89,8 +90,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"phongvsphys: {'terminated' if terminated else 'interrupted'}", file=sys.stderr)
         return 143 if terminated else 130
 
+    def one_line_warning(message, category, filename, lineno, file=None, line=None):
+        # A user reads "phongvsphys: warning: ...", not a library's file, line and source line.
+        text = _one_line(str(message))
+        print(text if text.startswith("phongvsphys: ") and "warning" in text[:30]
+              else f"phongvsphys: warning: {text.removeprefix('phongvsphys: ')}", file=sys.stderr)
+
     try:
-        with terminate_as_interrupt() as signals:
+        with terminate_as_interrupt() as signals, warnings.catch_warnings():
+            warnings.showwarning = one_line_warning
             status = app(args=argv, prog_name="phongvsphys", standalone_mode=False)
     except BaseException as exc:  # noqa: B036 - every path below either returns a status or re-raises
         interrupt = _interrupt_in(exc) or (exc if isinstance(exc, Abort) else None)
@@ -106,6 +114,11 @@ def main(argv: list[str] | None = None) -> int:
             return int(getattr(exc, "exit_code", 2) or 2)
         if isinstance(exc, (ValueError, OSError)):
             print(f"phongvsphys: error: {_one_line(str(exc))}", file=sys.stderr)
+            return 2
+        if isinstance(exc, MemoryError):
+            detail = f" ({_one_line(str(exc))})" if str(exc) else ""
+            print(f"phongvsphys: error: out of memory{detail}: try smaller inputs (--size, --spp, --pixels, or a sweep of fewer points)",
+                  file=sys.stderr)
             return 2
         raise  # anything else is a bug: keep its traceback
     # Typer (standalone_mode=False) turns a KeyboardInterrupt into the returned status 130.

@@ -555,7 +555,11 @@ class _MeasuredAlbedos:
     each measurement loads a Mitsuba BSDF whose constructor tabulates it (~60 ms), and a
     report needs about a hundred. Keyed by what the figure depends on: the quantity, its
     parameters, the Mitsuba version, the variant and the sample count. A damaged file counts
-    as empty."""
+    as empty; a damaged entry (not ``count`` finite albedos in [0, 1], give or take the
+    measurement's noise) is measured again, with a warning naming the file."""
+
+    #: An albedo measured by Monte Carlo may exceed 1 by its noise, never by this much.
+    LARGEST = 1.05
 
     def __init__(self):
         self._values: dict | None = None
@@ -573,17 +577,28 @@ class _MeasuredAlbedos:
             try:
                 data = json.loads(path.read_text()) if path is not None and path.is_file() else {}
                 if isinstance(data, dict):
-                    self._values = {k: v for k, v in data.items() if isinstance(v, list)
-                                    and all(isinstance(x, (int, float)) for x in v)}
+                    self._values = data
             except (OSError, ValueError):
                 pass
         return self._values
 
-    def get(self, key: str, measure) -> list:
+    def _sound(self, entry, count: int) -> bool:
+        return (isinstance(entry, list) and len(entry) == count
+                and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                        and math.isfinite(x) and 0.0 <= x <= self.LARGEST for x in entry))
+
+    def get(self, key: str, measure, count: int) -> list:
+        """The ``count`` albedos stored under ``key``, or ``measure()``'s, then stored."""
+        import warnings
+
         import mitsuba as mi
 
         full = f"{key}|mitsuba {mi.__version__}|{mi.variant()}|{SOLVER_SAMPLES}"
         values = self._load()
+        if full in values and not self._sound(values[full], count):
+            warnings.warn(f"phongvsphys: the albedo cache {self._file()} held a damaged entry "
+                          f"({repr(values[full])[:60]}); measuring it again", stacklevel=2)
+            del values[full]
         if full not in values:
             values[full] = [float(x) for x in measure()]
             path = self._file()
@@ -621,7 +636,7 @@ def coated_albedo(f0: float, alpha: float, distribution: str = "beckmann") -> tu
         loaded = mi.load_dict(coat)  # once: roughplastic's constructor tabulates its coat (~60 ms)
         return _normal_albedo(coat, "Glossy", loaded), _normal_albedo(coat, "Diffuse", loaded)
 
-    specular, diffuse = _MEASURED.get(f"coat|{coat['distribution']}|{alpha!r}|{f0!r}", measure)
+    specular, diffuse = _MEASURED.get(f"coat|{coat['distribution']}|{alpha!r}|{f0!r}", measure, count=2)
     return specular, diffuse
 
 

@@ -626,3 +626,63 @@ def test_review2_item16_a_fit_cache_entry_with_foreign_contents_is_a_miss(tmp_pa
     assert cli.main(argv) == 0, capsys.readouterr().err
     assert json.loads((tmp_path / "fit.json").read_text())[0]["fitted_exponent"] == first[0]["fitted_exponent"]
     assert cli.main(argv) == 0  # the healed entry reads back
+
+
+@pytest.mark.parametrize("poison", [[], [float("nan"), float("nan")], [0.5], ["x", 1], [7.0, -3.0]])
+def test_review2_item20_a_poisoned_albedo_cache_is_measured_again(tmp_path, monkeypatch, poison):
+    """Entries ``[]`` or NaN in ``albedo.json`` broke scenes with internal messages ("not
+    enough values to unpack", non-finite weights) and were never re-measured. A damaged entry
+    is measured again (the same value as a clean cache gives) and the file is healed, with a
+    warning that names the cache file."""
+    import warnings
+
+    from phongvsphys import mapping
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.setattr(mapping, "_MEASURED", mapping._MeasuredAlbedos())
+    mapping.coated_albedo.cache_clear()
+    clean = mapping.coated_albedo(0.04, 0.2)
+    path = tmp_path / "cache" / "phongvsphys" / "albedo.json"
+    entries = json.loads(path.read_text())
+    assert len(entries) == 1
+    path.write_text(json.dumps({key: poison for key in entries}))
+    monkeypatch.setattr(mapping, "_MEASURED", mapping._MeasuredAlbedos())
+    mapping.coated_albedo.cache_clear()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        again = mapping.coated_albedo(0.04, 0.2)
+    assert again == clean
+    assert any(str(path) in str(w.message) for w in caught), [str(w.message) for w in caught]
+    assert json.loads(path.read_text()) == entries
+
+
+def test_review2_item18_running_out_of_memory_is_one_line_not_a_traceback(monkeypatch, capsys):
+    """A MemoryError (``bench`` at its largest ``--pixels`` with 64 lights) printed a traceback:
+    it is one line that says memory ran out and what to make smaller, exit status 2."""
+    from phongvsphys import bench
+
+    def exhausted(**kwargs):
+        raise MemoryError()
+
+    monkeypatch.setattr(bench, "run_benchmark", exhausted)
+    status = cli.main(["bench", "--pixels", str(2 ** 26), "--lights", "64"])
+    line = one_error_line(capsys.readouterr().err)
+    assert status == 2 and "out of memory" in line and "smaller" in line
+
+
+def test_review2_warnings_print_as_one_line_without_source(monkeypatch, capsys):
+    """A warning raised while a command runs prints as ``phongvsphys: warning: ...``, one line,
+    not Python's ``file:line: UserWarning`` with the source line under it."""
+    import warnings
+
+    from phongvsphys import bench
+
+    def warns(**kwargs):
+        warnings.warn("something to know\nsecond line", UserWarning)
+        raise ValueError("stop here")
+
+    monkeypatch.setattr(bench, "run_benchmark", warns)
+    assert cli.main(["bench"]) == 2
+    err = capsys.readouterr().err
+    assert "phongvsphys: warning: something to know second line" in err.splitlines()
+    assert "UserWarning" not in err and "warnings.warn" not in err
