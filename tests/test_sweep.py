@@ -244,7 +244,19 @@ def test_on_a_local_cluster_a_killed_worker_loses_nothing(reference, tmp_path):
     for row, expected in zip(_stable(table), _stable(reference_table)):
         assert row.keys() == expected.keys()
         for k, v in expected.items():
-            assert row[k] == (pytest.approx(v, rel=1e-5, abs=1e-9) if isinstance(v, float) else v), k
+            assert row[k] == _same_figure(k, v), k
+
+
+def _same_figure(name, value):
+    """What a figure computed in another process must equal. A process with another Dr.Jit
+    thread count sums in another order (Mitsuba's film accumulates by atomic adds), so float32
+    figures agree to about 1e-7 of their scale, not bit for bit. A figure's scale is itself,
+    except for a Shapley share: a share is a difference of image errors divided by their total
+    (the shares add up to 1), so its rounding is about 1e-7 of 1, whatever its own size (a share
+    of -4.6e-4 differed by 5.7e-9 between runs)."""
+    if not isinstance(value, float):
+        return value
+    return pytest.approx(value, rel=1e-5, abs=1e-7 if name.startswith("shapley.") else 1e-9)
 
 
 # ---- The atlas --------------------------------------------------------------------------
