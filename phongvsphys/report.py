@@ -56,6 +56,8 @@ EXPOSURE_STOPS = (-2, -1, 0, 1, 2)
 SCHEMA_ID = "phongvsphys-report/1"
 #: Files of the page shipped with the package and copied into the report folder.
 STATIC_FILES = ("report.css", "report.js", "report.schema.json")
+#: Where ``analyze`` and ``fit --all`` write under a report folder (``make report``), shown by the page.
+OTHER_COMMANDS_FOLDERS = ("analyze", "fit")
 
 #: Why a figure of the report can be ``None`` (undefined), said on the page and in report.json.
 UNDEFINED_REASONS = {
@@ -388,6 +390,26 @@ def _one_line(exc: BaseException) -> str:
     return one_line(message)
 
 
+def _check_stand_in_ids(stand_ins: dict | None, scenes) -> None:
+    """Raise ``ValueError`` naming each ``--stand-in`` id that is the id of no ``phong`` BSDF
+    in ``scenes`` (a typo would otherwise leave the built-in stand-in in place, silently).
+    A scene that cannot be parsed is left out here: it fails on its own, with its reason."""
+    if not stand_ins:
+        return
+    from .scene_io import PHONG_PLUGINS, open_scene
+
+    ids: set = set()
+    for path in scenes:
+        try:
+            ids |= {b.id for b in open_scene(path).bsdfs if b.plugin in PHONG_PLUGINS}
+        except (ValueError, OSError):
+            continue
+    unknown = sorted(set(stand_ins) - ids)
+    if unknown:
+        raise ValueError(f"--stand-in: no phong BSDF has the id {', '.join(map(repr, unknown))} in the scenes "
+                         f"given (their phong BSDFs: {', '.join(sorted(ids)) or 'none'})")
+
+
 def _render_scene(path: str, folder: Path, name: str, settings: dict, stand_ins: dict | None = None) -> dict:
     """The budget of one scene, its images and chart written into ``folder``: its page entry.
     ``stand_ins`` (BSDF id -> dict) apply to the scene's ``phong`` BSDFs of those ids."""
@@ -449,13 +471,15 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size
             raise ValueError(f"{label} must be >= 1, got {value}")
     if (width is None) != (height is None):
         raise ValueError("give both width and height, or neither")
+    _check_stand_in_ids(stand_ins, scenes)
     settings = {"spp": spp, "seed": int(seed)}
     settings.update({"width": width, "height": height} if width is not None else {"size": size})
     say = progress or (lambda line: None)
     out_dir = check_output_folder(out_dir, "report", sources=scenes)
     start = time.perf_counter()
-    # Scene folders never take the name of a page file, or of another command's output here.
-    taken = {"index.html", "report.json", *STATIC_FILES} | foreign_entries(out_dir, "report")
+    # Scene folders never take the name of a page file, or of another command's output here,
+    # present or to come (``make report`` runs analyze and fit into these after a report).
+    taken = {"index.html", "report.json", *STATIC_FILES, *OTHER_COMMANDS_FOLDERS} | foreign_entries(out_dir, "report")
     with staged_folder(out_dir, "report", sources=scenes) as staging:
         data = {"schema": SCHEMA_ID, "facts": run_facts(seed),
                 "settings": {"size": size if width is None else None, "width": width, "height": height,

@@ -686,3 +686,38 @@ def test_review2_warnings_print_as_one_line_without_source(monkeypatch, capsys):
     err = capsys.readouterr().err
     assert "phongvsphys: warning: something to know second line" in err.splitlines()
     assert "UserWarning" not in err and "warnings.warn" not in err
+
+
+@pytest.mark.parametrize("arguments, fragment", [
+    (["--stand-in", "no_such_bsdf=roughplastic:alpha=0.2"], "no_such_bsdf"),
+    (["--stand-in", "sphere_material=roughplastic:alpha=0.2", "--stand-in", "sphere_material=diffuse"],
+     "given twice"),
+])
+def test_review2_item21_an_unknown_or_repeated_stand_in_id_is_refused(tmp_path, capsys, arguments, fragment):
+    """``--stand-in`` with an id no scene has was ignored silently (the command filtered ids per
+    scene before the library's check), and a repeated id silently took the last: both are bad
+    input, one line and exit 2, before any rendering; nothing is written."""
+    scene = write_scene(tmp_path / "scenes", "point.xml")
+    out = tmp_path / "out"
+    status = cli.main(["report", str(scene), "-q", "-o", str(out), *TINY_ARGS, *arguments])
+    line = one_error_line(capsys.readouterr().err)
+    assert status == 2 and fragment in line and "--stand-in" in line
+    assert not out.exists()
+    if "no_such_bsdf" in fragment:
+        assert "sphere_material" in line  # the ids there are, to pick from
+
+
+def test_review2_item26_scenes_named_analyze_and_fit_do_not_take_over_the_brdf_sections(tmp_path, capsys):
+    """Scenes ``analyze.xml`` / ``fit.xml`` got the folders ``analyze/`` and ``fit/``: from the
+    second run on the page showed their renders as the BRDF analysis and the fit table, and
+    ``analyze --out R/analyze`` was refused. Those names are the other commands': a scene
+    never takes them."""
+    scenes = [write_scene(tmp_path / "scenes", name) for name in ("analyze.xml", "fit.xml")]
+    out = tmp_path / "out"
+    for _ in range(2):
+        data = build_report([str(s) for s in scenes], out, **TINY)
+    assert {entry["name"] for entry in data["scenes"]}.isdisjoint({"analyze", "fit"})
+    assert data["brdf"]["analysis_figures"] == [] and data["brdf"]["fit_figures"] == []
+    assert not (out / "analyze").exists() and not (out / "fit").exists()
+    assert cli.main(["analyze", "diffuse:reflectance=0.5", "--quick", "-q", "--out", str(out / "analyze")]) == 0, \
+        capsys.readouterr().err

@@ -24,6 +24,8 @@ def register(app: typer.Typer) -> None:
             bsdf_id, sep, spec = item.partition("=")
             if not sep or not bsdf_id or not spec:
                 raise UserError(f"report: '--stand-in' must be ID=SPEC (e.g. red=roughplastic:alpha=0.1), got {item!r}")
+            if bsdf_id in result:
+                raise UserError(f"report: '--stand-in {bsdf_id}=...' given twice; give one stand-in per BSDF id")
             parsed = parse_bsdf_spec(spec)
             if parsed.plugin_dict is None:
                 raise UserError(f"report: '--stand-in {item}': give the stand-in inline (TYPE:KEY=VALUE,...), "
