@@ -209,7 +209,52 @@ def upgrade_scene(text: str, source: str = "<string>", base_dir: Path | None = N
     versions = state.versions
     versions[0] = mi.Version(*(int(part) for part in SCENE_VERSION.split(".")))
     state.versions = versions
-    return Rewrite(mi.parser.write_string(state), changes)
+    return Rewrite(write_keeping_ids(state), changes)
+
+
+#: The name of the marker property that carries a node's id through ``write_string``.
+_ID_MARKER = "phongvsphys_id_marker"
+
+
+def write_keeping_ids(state) -> str:
+    """``mitsuba.parser.write_string(state)`` with every node's ``id`` written.
+
+    Mitsuba's writer writes the id of a node only where a ``<ref>`` uses it, so a sensor,
+    shape, emitter or BSDF named for the user (or the sibling ``<bsdf id="ID.physical">``
+    that the tools look up by name) would lose its name. Each node with an id carries it
+    through the writer as a marker ``<string>`` child, which is then taken out and made the
+    element's ``id`` again. Parameter ``state``: a ``mitsuba.parser.ParserState`` (not changed).
+    """
+    import mitsuba as mi
+
+    marked = []
+    for node in state.nodes:
+        if node.props.id() and _ID_MARKER not in node.props:
+            node.props[_ID_MARKER] = node.props.id()
+            marked.append(node)
+    try:
+        text = mi.parser.write_string(state)
+    finally:
+        for node in marked:
+            del node.props[_ID_MARKER]
+    if not marked:
+        return text
+    root = ET.fromstring(text)
+    for parent in list(root.iter()):
+        children = list(parent)
+        for position, child in enumerate(children):
+            if child.tag == "string" and child.get("name") == _ID_MARKER:
+                parent.set("id", child.get("value"))
+                # The marker's line goes with it: its tail (the whitespace after it) replaces
+                # the tail of the element before it, or the parent's text.
+                if position > 0:
+                    children[position - 1].tail = child.tail
+                else:
+                    parent.text = child.tail
+                parent.remove(child)
+                if not len(parent) and not (parent.text or "").strip():
+                    parent.text = None  # <bsdf type="diffuse" id="x"/>, as the writer writes it
+    return ET.tostring(root, encoding="unicode")
 
 
 def _camel_names(state) -> set[str]:
@@ -251,6 +296,6 @@ def replace_bsdf(scene_path: str, bsdf_id: str, params, note: str = "") -> Rewri
         if key == "type":
             continue
         props[key] = mi.ScalarColor3d(*value["value"]) if isinstance(value, dict) else value
-    text = mi.parser.write_string(state)
+    text = write_keeping_ids(state)
     return Rewrite((xml_comment(note) + "\n" if note else "") + text,
                    [f"bsdf {bsdf_id!r}: {old} -> fitted phong"])

@@ -1,0 +1,92 @@
+"""Hostile scenes (issue 20, part 2): the scene rewrites (``upgrade``, ``fit --scene``) and
+scene loading against files a user may have: ids nothing references, ``<include>``d 0.x
+files, malformed colours, odd encodings and file names, broken meshes, degenerate lights.
+
+Each test names its item of the review in its docstring; scenes are written into ``tmp_path``.
+"""
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import phongvsphys  # noqa: F401  (first: libLLVM choice)
+
+import mitsuba as mi
+import pytest
+
+from phongvsphys import cli, scene_xml
+from phongvsphys.fitting import PhongParams
+
+pytestmark = pytest.mark.usefixtures("private_cache")  # conftest: each test its own cache
+
+
+def run(argv, capsys):
+    status = cli.main(argv)
+    captured = capsys.readouterr()
+    return status, captured.out, captured.err
+
+
+def one_error_line(stderr: str) -> str:
+    assert "Traceback" not in stderr, stderr
+    errors = [line for line in stderr.splitlines() if line.startswith("phongvsphys: error: ")]
+    assert len(errors) == 1, stderr
+    return errors[0]
+
+
+def ids_of(path: Path) -> dict:
+    """tag -> sorted ids of the elements of the XML file ``path`` that have an ``id``."""
+    found = {}
+    for element in ET.parse(path).getroot().iter():
+        if element.get("id") is not None and element.tag != "ref":
+            found.setdefault(element.tag, []).append(element.get("id"))
+    return {tag: sorted(ids) for tag, ids in found.items()}
+
+
+# A 0.5 scene with an id on everything, most of them referenced by nothing: the sensor, its
+# film, two shapes, an emitter, a nested BSDF and the documented sibling "ID.physical".
+IDS_SCENE = """<scene version="0.5.0">
+  <integrator type="direct"/>
+  <sensor type="perspective" id="cam">
+    <float name="fov" value="40"/>
+    <transform name="toWorld"><lookat origin="0,0,5" target="0,0,0" up="0,1,0"/></transform>
+    <film type="hdrfilm" id="film1"><integer name="width" value="16"/><integer name="height" value="12"/></film>
+  </sensor>
+  <bsdf type="phong" id="mat"><spectrum name="diffuseReflectance" value="0.5 0.2 0.1"/></bsdf>
+  <bsdf type="roughconductor" id="mat.physical"><float name="alpha" value="0.2"/></bsdf>
+  <shape type="sphere" id="ball"><ref id="mat"/></shape>
+  <shape type="sphere" id="ball2"><point name="center" x="2" y="0" z="0"/><bsdf type="diffuse" id="inner"/></shape>
+  <emitter type="point" id="lamp"><point name="position" x="0" y="3" z="3"/><spectrum name="intensity" value="10"/></emitter>
+</scene>
+"""
+IDS = {"sensor": ["cam"], "film": ["film1"], "bsdf": ["inner", "mat", "mat.physical"], "shape": ["ball", "ball2"],
+       "emitter": ["lamp"]}
+
+
+def test_upgrade_keeps_every_id(tmp_path, capsys):
+    """Item 4: ids that nothing references (sensor, film, shapes, emitter, a nested BSDF, the
+    ``ID.physical`` sibling) survive ``upgrade``, and the upgraded scene's shapes keep theirs."""
+    old, new = tmp_path / "old.xml", tmp_path / "new.xml"
+    old.write_text(IDS_SCENE)
+    status, _, err = run(["upgrade", str(old), "-o", str(new)], capsys)
+    assert status == 0, err
+    assert ids_of(new) == IDS
+    scene = mi.load_file(str(new))
+    assert sorted(shape.id() for shape in scene.shapes()) == ["ball", "ball2"]
+    assert sorted(shape.bsdf().id() for shape in scene.shapes()) == ["inner", "mat"]
+    assert [emitter.id() for emitter in scene.emitters()] == ["lamp"]
+    assert scene.sensors()[0].id() == "cam"
+
+
+def test_fit_scene_keeps_every_id(tmp_path):
+    """Item 4: the ``fit --scene`` rewrite keeps the ids nothing references, the ``ID.physical``
+    sibling of the replaced BSDF included."""
+    upgraded = tmp_path / "scene.xml"
+    upgraded.write_text(scene_xml.upgrade_scene(IDS_SCENE).text)
+    params = PhongParams(diffuse=(0.3, 0.2, 0.1), specular=(0.2, 0.2, 0.2), exponent=20.0, lobe="phong")
+    rewrite = scene_xml.replace_bsdf(str(upgraded), "mat", params, note="fitted")
+    fitted = tmp_path / "fitted.xml"
+    fitted.write_text(rewrite.text)
+    assert ids_of(fitted) == IDS
+    scene = mi.load_file(str(fitted))
+    bsdfs = {shape.id(): shape.bsdf() for shape in scene.shapes()}
+    assert sorted(bsdfs) == ["ball", "ball2"] and bsdfs["ball"].id() == "mat"
+    assert mi.traverse(bsdfs["ball"])["exponent.value"][0] == pytest.approx(20.0)
