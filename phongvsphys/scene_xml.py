@@ -84,13 +84,11 @@ def _element_name(element: ET.Element) -> str:
 
 def _relocate_paths(root: ET.Element, base_dir: Path, out_dir: Path) -> list[str]:
     """Make the relative file names of the scene ``root`` (read from ``base_dir``) right for a
-    copy written to ``out_dir``: ``<include>``s become absolute (the parser inlines them), and
-    each ``<string name="filename">`` (meshes, textures) that exists is made relative to ``out_dir``."""
+    copy written to ``out_dir``: each ``<string name="filename">`` (meshes, textures) that
+    exists is made relative to ``out_dir``. (``<include>``s are inlined: :func:`_inline_includes`.)"""
     changes = []
     for element in root.iter():
-        if element.tag == "include" and element.get("filename") and not os.path.isabs(element.get("filename")):
-            element.set("filename", str((base_dir / element.get("filename")).resolve()))
-        elif element.tag == "string" and element.get("name") == "filename":
+        if element.tag == "string" and element.get("name") == "filename":
             value = element.get("value", "")
             if value and not os.path.isabs(value) and (base_dir / value).exists():
                 moved = os.path.relpath((base_dir / value).resolve(), out_dir.resolve())
@@ -100,23 +98,93 @@ def _relocate_paths(root: ET.Element, base_dir: Path, out_dir: Path) -> list[str
     return changes
 
 
+def _read_xml(path: Path, what: str) -> ET.Element:
+    """The root element (comments kept) of the XML file ``path``; ``what`` names it in messages."""
+    try:
+        text = read_scene_text(path)
+    except OSError as exc:
+        raise UserError(f"upgrade: cannot read {what} {path}: {exc.strerror or exc}") from None
+    return _parse_xml(text, f"{what} {path}")
+
+
+def _parse_xml(text: str, source: str) -> ET.Element:
+    """The root element (comments kept) of the XML ``text``, or a :class:`UserError` naming ``source``."""
+    try:
+        return ET.fromstring(text, parser=ET.XMLParser(target=ET.TreeBuilder(insert_comments=True)))
+    except ET.ParseError as exc:
+        raise UserError(f"upgrade: {source} is not valid XML ({exc})") from None
+
+
+def _major(root: ET.Element) -> str:
+    """``"0.x"`` for a Mitsuba 0.x file's ``root``, else ``"3"`` (what Mitsuba's upgrade tells apart)."""
+    return "0.x" if (root.get("version") or "").strip().startswith("0.") else "3"
+
+
+def _inline_includes(root: ET.Element, base_dir: Path, out_dir: Path, source: str,
+                     stack: tuple = ()) -> list[str]:
+    """Replace each ``<include filename=...>`` of ``root`` (read from ``base_dir``) by the file's
+    content, itself relocated for ``out_dir`` and with its own includes inlined: the pre-parse
+    fixes (``<srgb>``, spectrum triples) then reach the included files, whose own copies are
+    never changed, and the upgraded scene is one self-contained file. Mitsuba inlines an
+    include the same way (a ``<scene>`` root: its children; another root: the element).
+    Parameters: ``source`` the including file's name for messages; ``stack`` the files being
+    inlined (an include loop is refused). Returns one change line per file inlined.
+    """
+    changes = []
+    parents = {child: parent for parent in root.iter() for child in parent}
+    for element in [e for e in root.iter() if e.tag == "include"]:
+        name = element.get("filename")
+        if not name:
+            raise UserError(f"upgrade: {source} has an <include> without a filename")
+        path = Path(name) if os.path.isabs(name) else base_dir / name
+        if not path.is_file():
+            raise UserError(f"upgrade: {source} includes {name!r}, which is not a file ({path})")
+        resolved = path.resolve()
+        if resolved in stack:
+            raise UserError(f"upgrade: {source} includes {name!r}, which includes itself (an include loop)")
+        included = _read_xml(path, "the included file")
+        if _major(included) != _major(root):
+            raise UserError(f"upgrade: {source} (version {root.get('version')}) includes {name!r} "
+                            f"(version {included.get('version')}): upgrade the included file on its own")
+        changes += _relocate_paths(included, resolved.parent, out_dir)
+        changes += _inline_includes(included, resolved.parent, out_dir, str(path), stack + (resolved,))
+        content = list(included) if included.tag == "scene" else [included]
+        if included.tag != "scene":
+            included.attrib.pop("version", None)
+        parent = parents[element]
+        position = list(parent).index(element)
+        parent.remove(element)
+        for offset, child in enumerate(content):
+            parent.insert(position + offset, child)
+        if content:
+            content[-1].tail = element.tail
+        changes.append(f"include {name!r}: inlined, upgraded with the scene (the file itself is not changed)")
+    return changes
+
+
+def read_scene_text(path: Path) -> str:
+    """The text of the scene file ``path`` (UTF-8)."""
+    return Path(path).read_text(encoding="utf-8")
+
+
 def _fix_before_parsing(text: str, source: str, base_dir: Path | None = None,
                         out_dir: Path | None = None) -> tuple[str, list[str]]:
-    """What Mitsuba 3's parser refuses to read at all: spectrum triples and ``<srgb>``; and,
-    with ``base_dir`` and ``out_dir``, the file names (:func:`_relocate_paths`).
+    """What Mitsuba 3's parser refuses to read at all: spectrum triples and ``<srgb>``, in the
+    scene and in the files it includes (inlined: :func:`_inline_includes`); and, with
+    ``base_dir`` and ``out_dir``, the file names (:func:`_relocate_paths`).
 
     Parameters: ``text`` the scene XML; ``source`` its name in messages; ``base_dir`` the
-    folder the scene was read from; ``out_dir`` the folder its upgrade goes to. Returns the
+    folder the scene was read from (``None``: includes are found from the working folder);
+    ``out_dir`` the folder its upgrade goes to. Returns the
     fixed XML (comments kept) and the list of changes.
     """
     import colour
 
-    try:
-        root = ET.fromstring(text, parser=ET.XMLParser(target=ET.TreeBuilder(insert_comments=True)))
-    except ET.ParseError as exc:
-        raise UserError(f"upgrade: {source} is not valid XML ({exc})") from None
-    changes = _relocate_paths(root, Path(base_dir), Path(out_dir)) if base_dir is not None and out_dir is not None \
-        else []
+    root = _parse_xml(text, source)
+    base = Path(base_dir) if base_dir is not None else Path.cwd()
+    out = Path(out_dir) if out_dir is not None else base
+    changes = _relocate_paths(root, base, out) if base_dir is not None and out_dir is not None else []
+    changes += _inline_includes(root, base, out, source)
     parents = {child: parent for parent in root.iter() for child in parent}
     for element in list(root.iter()):
         owner = _element_name(parents[element]) if element in parents else "scene"

@@ -11,6 +11,7 @@ from pathlib import Path
 import phongvsphys  # noqa: F401  (first: libLLVM choice)
 
 import mitsuba as mi
+import numpy as np
 import pytest
 
 from phongvsphys import cli, scene_xml
@@ -54,7 +55,8 @@ IDS_SCENE = """<scene version="0.5.0">
   <bsdf type="roughconductor" id="mat.physical"><float name="alpha" value="0.2"/></bsdf>
   <shape type="sphere" id="ball"><ref id="mat"/></shape>
   <shape type="sphere" id="ball2"><point name="center" x="2" y="0" z="0"/><bsdf type="diffuse" id="inner"/></shape>
-  <emitter type="point" id="lamp"><point name="position" x="0" y="3" z="3"/><spectrum name="intensity" value="10"/></emitter>
+  <emitter type="point" id="lamp"><point name="position" x="0" y="3" z="3"/>
+    <spectrum name="intensity" value="10"/></emitter>
 </scene>
 """
 IDS = {"sensor": ["cam"], "film": ["film1"], "bsdf": ["inner", "mat", "mat.physical"], "shape": ["ball", "ball2"],
@@ -90,3 +92,52 @@ def test_fit_scene_keeps_every_id(tmp_path):
     bsdfs = {shape.id(): shape.bsdf() for shape in scene.shapes()}
     assert sorted(bsdfs) == ["ball", "ball2"] and bsdfs["ball"].id() == "mat"
     assert mi.traverse(bsdfs["ball"])["exponent.value"][0] == pytest.approx(20.0)
+
+
+def test_upgrade_upgrades_and_inlines_included_files(tmp_path, capsys):
+    """Item 25: a 0.x ``<srgb>`` and a spectrum triple inside ``<include>``d files (one of them
+    in another folder, with a mesh beside it) are upgraded; the result is one self-contained
+    file, the included files are not changed, and ``upgrade -h`` says so."""
+    (tmp_path / "parts" / "meshes").mkdir(parents=True)
+    (tmp_path / "parts" / "meshes" / "quad.obj").write_text(
+        "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nf 1 2 3\nf 1 3 4\n")
+    (tmp_path / "parts" / "materials.xml").write_text(
+        '<scene version="0.5.0"><!-- materials -->'
+        '<bsdf type="diffuse" id="red"><srgb name="reflectance" value="#ff0000"/></bsdf>'
+        '<bsdf type="roughdiffuse" id="grey"><spectrum name="reflectance" value="0.2 0.4 0.6"/></bsdf>'
+        '<include filename="quad.xml"/></scene>')
+    (tmp_path / "parts" / "quad.xml").write_text(
+        '<shape type="obj" id="quad" version="0.5.0"><string name="filename" value="meshes/quad.obj"/>'
+        '<bsdf type="diffuse"><srgb name="reflectance" value="0.5"/></bsdf></shape>')
+    old = tmp_path / "old.xml"
+    old.write_text('<scene version="0.5.0"><include filename="parts/materials.xml"/>'
+                   '<shape type="sphere" id="a"><ref id="red"/></shape>'
+                   '<shape type="sphere" id="b"><ref id="grey"/></shape></scene>')
+    before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+    new = tmp_path / "out" / "new.xml"
+    status, _, err = run(["upgrade", str(old), "-o", str(new)], capsys)
+    assert status == 0, err
+    assert "include 'parts/materials.xml': inlined" in err and "include 'quad.xml': inlined" in err
+    assert {p: p.read_bytes() for p in before} == before  # nothing the user had is changed
+    assert "<include" not in new.read_text() and "srgb" not in new.read_text()
+    scene = mi.load_file(str(new))
+    shapes = {shape.id(): shape for shape in scene.shapes()}
+    assert sorted(shapes) == ["a", "b", "quad"]
+    assert shapes["quad"].face_count() == 2  # the included file's mesh, found from out/
+    reflectance = {key: [float(v) for v in np.ravel(mi.traverse(shape.bsdf())["reflectance.value"])]
+                   for key, shape in shapes.items()}
+    assert reflectance["a"] == pytest.approx([1.0, 0.0, 0.0])
+    assert reflectance["b"] == pytest.approx([0.2, 0.4, 0.6])
+    assert reflectance["quad"] == pytest.approx([0.214041] * 3, rel=1e-5)  # sRGB 0.5, decoded
+    status, out, _ = run(["upgrade", "-h"], capsys)
+    assert status == 0 and "inlined" in out and "not changed" in out
+
+
+def test_upgrade_refuses_an_include_loop_in_one_line(tmp_path, capsys):
+    """Item 25: a file that includes itself is one error line; nothing is written."""
+    old = tmp_path / "old.xml"
+    old.write_text('<scene version="0.5.0"><include filename="other.xml"/></scene>')
+    (tmp_path / "other.xml").write_text('<scene version="0.5.0"><include filename="other.xml"/></scene>')
+    status, _, err = run(["upgrade", str(old), "-o", str(tmp_path / "new.xml")], capsys)
+    assert status == 2 and "include loop" in one_error_line(err)
+    assert not (tmp_path / "new.xml").exists()

@@ -3,7 +3,8 @@
 The rewrite is :func:`phongvsphys.scene_xml.upgrade_scene` (Mitsuba's own parser and
 ``transform_upgrade``, plus what they do not handle); each change is one line on stderr.
 The result is loaded by Mitsuba before it replaces ``NEW.xml`` (so a scene that still does
-not load is reported, and nothing is written), and the input is never overwritten.
+not load is reported, and nothing is written), and the input is never overwritten. The files
+it ``<include>``s are upgraded with it and inlined into ``NEW.xml`` (they are never changed).
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = 
 
     from .. import scene_xml
 
-    rewrite = scene_xml.upgrade_scene(old.read_text(encoding="utf-8"), str(old), old.parent, new.parent)
+    rewrite = scene_xml.upgrade_scene(scene_xml.read_scene_text(old), str(old), old.parent, new.parent)
     header = scene_xml.xml_comment(f"Upgraded from {old.name} to Mitsuba {scene_xml.SCENE_VERSION} by phongvsphys "
                                    f"upgrade. The phong BSDF is phongvsphys's plugin: import phongvsphys and call "
                                    f"phongvsphys.set_variant() before mitsuba.load_file.")
@@ -77,5 +78,8 @@ def register(app: typer.Typer) -> None:
         check: bool = typer.Option(True, "--check/--no-check", help="Load the result in Mitsuba before writing it."),
         variant: Optional[str] = typer.Option(None, "--variant", help="Mitsuba variant (default: best available)."),
     ) -> None:
-        """Make a Mitsuba 0.5/0.6 scene load in Mitsuba 3 with the phong plugin; list each change on stderr."""
+        """Make a Mitsuba 0.5/0.6 scene load in Mitsuba 3 with the phong plugin; list each change on stderr.
+
+        The files the scene <include>s are upgraded too and inlined: NEW.xml is one self-contained file, and the included files (like OLD.xml) are not changed.
+        """
         run_upgrade(old, out, variant, check, echo=typer.echo, report=lambda line: typer.echo(line, err=True))
