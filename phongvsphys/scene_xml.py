@@ -14,6 +14,8 @@ Everything here needs an active Mitsuba variant (the parser is variant-specific)
 
 from __future__ import annotations
 
+import codecs
+import math
 import os
 import re
 import xml.etree.ElementTree as ET
@@ -162,9 +164,31 @@ def _inline_includes(root: ET.Element, base_dir: Path, out_dir: Path, source: st
     return changes
 
 
-def read_scene_text(path: Path) -> str:
-    """The text of the scene file ``path`` (UTF-8)."""
-    return Path(path).read_text(encoding="utf-8")
+#: Byte-order marks and their encodings, longest first (UTF-32's starts as UTF-16's does).
+_BOMS = ((codecs.BOM_UTF32_LE, "utf-32"), (codecs.BOM_UTF32_BE, "utf-32"), (codecs.BOM_UTF8, "utf-8-sig"),
+         (codecs.BOM_UTF16_LE, "utf-16"), (codecs.BOM_UTF16_BE, "utf-16"))
+
+
+def read_scene_text(path: Path, command: str = "upgrade") -> str:
+    """The text of the scene file ``path``, decoded as Mitsuba's XML reader (pugixml) does: by
+    its byte-order mark (UTF-8, UTF-16, UTF-32), else as the encoding its ``<?xml ... encoding=...?>``
+    declares, else UTF-8. A file that does not decode is a one-line :class:`UserError` that
+    names the file and the first bad byte, after ``command``."""
+    data = Path(path).read_bytes()
+    encoding = next((name for bom, name in _BOMS if data.startswith(bom)), None)
+    if encoding is None:
+        declared = re.match(rb"\s*<\?xml[^>]*\bencoding\s*=\s*[\"']([A-Za-z0-9._-]+)[\"']", data)
+        encoding = declared.group(1).decode("ascii") if declared else "utf-8"
+        try:
+            codecs.lookup(encoding)
+        except LookupError:
+            raise UserError(f"{command}: {path}: the XML declaration names the unknown encoding {encoding!r}; "
+                            f"save the file as UTF-8") from None
+    try:
+        return data.decode(encoding)
+    except UnicodeDecodeError as exc:
+        raise UserError(f"{command}: {path} is not {encoding.upper()} text (byte 0x{data[exc.start]:02x} at position "
+                        f"{exc.start}): save it as UTF-8") from None
 
 
 def _fix_before_parsing(text: str, source: str, base_dir: Path | None = None,
@@ -191,16 +215,14 @@ def _fix_before_parsing(text: str, source: str, base_dir: Path | None = None,
         name = element.get("name", "?")
         if element.tag == "spectrum" and _TRIPLE.match(element.get("value", "")):
             values = _TRIPLE.match(element.get("value")).groups()
+            _check_numbers(values, element, owner, source)
             element.tag = "rgb"
             element.set("value", ", ".join(values))
             changes.append(f"{owner}: <spectrum name={name!r}> of three numbers -> <rgb value=\"{', '.join(values)}\"> "
                            f"(Mitsuba 3 reads a spectrum as wavelength:value pairs)")
         elif element.tag == "srgb":
             value = element.get("value", "").strip()
-            if value.startswith("#") and len(value) == 7:
-                encoded = [int(value[i:i + 2], 16) / 255.0 for i in (1, 3, 5)]
-            else:
-                encoded = [float(v) for v in value.replace(",", " ").split()]
+            encoded = _srgb_values(value, element, owner, source)
             # 0.x's <srgb> is a gamma-encoded colour; Mitsuba 3's <rgb> is linear (IEC 61966-2-1 decoding).
             linear = [float(v) for v in colour.cctf_decoding(encoded, function="sRGB")]
             element.tag = "rgb"
@@ -208,6 +230,38 @@ def _fix_before_parsing(text: str, source: str, base_dir: Path | None = None,
             changes.append(f"{owner}: <srgb name={name!r} value={value!r}> -> linear <rgb value=\"{element.get('value')}\"> "
                            f"(Mitsuba 3 has no <srgb>)")
     return ET.tostring(root, encoding="unicode"), changes
+
+
+def _bad_colour(element: ET.Element, owner: str, source: str, why: str) -> UserError:
+    """The one-line error for the colour ``element`` (inside ``owner``) of the scene ``source``."""
+    return UserError(f"upgrade: {source}: <{element.tag} name={element.get('name', '?')!r}> in {owner} has "
+                     f"value={element.get('value', '')!r}: {why}")
+
+
+def _check_numbers(values, element: ET.Element, owner: str, source: str, negative: bool = True) -> list[float]:
+    """``values`` (strings) as finite floats (non-negative unless ``negative``), or :func:`_bad_colour`."""
+    try:
+        numbers = [float(v) for v in values]
+    except ValueError:
+        raise _bad_colour(element, owner, source, "not a number") from None
+    if not all(math.isfinite(v) for v in numbers):
+        raise _bad_colour(element, owner, source, "a colour must be finite")
+    if not negative and any(v < 0 for v in numbers):
+        raise _bad_colour(element, owner, source, "a colour must not be negative")
+    return numbers
+
+
+def _srgb_values(value: str, element: ET.Element, owner: str, source: str) -> list[float]:
+    """The gamma-encoded components of a 0.x ``<srgb value=...>``: ``#RRGGBB`` or one or three
+    finite, non-negative numbers; anything else is :func:`_bad_colour`."""
+    if value.startswith("#"):
+        if not re.fullmatch(r"#[0-9a-fA-F]{6}", value):
+            raise _bad_colour(element, owner, source, "a hex colour is #RRGGBB, six hex digits")
+        return [int(value[i:i + 2], 16) / 255.0 for i in (1, 3, 5)]
+    parts = value.replace(",", " ").split()
+    if len(parts) not in (1, 3):
+        raise _bad_colour(element, owner, source, "an sRGB colour is #RRGGBB or one or three numbers")
+    return _check_numbers(parts, element, owner, source, negative=False)
 
 
 def _upgrade_nodes(state) -> list[str]:

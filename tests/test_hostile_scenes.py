@@ -141,3 +141,68 @@ def test_upgrade_refuses_an_include_loop_in_one_line(tmp_path, capsys):
     status, _, err = run(["upgrade", str(old), "-o", str(tmp_path / "new.xml")], capsys)
     assert status == 2 and "include loop" in one_error_line(err)
     assert not (tmp_path / "new.xml").exists()
+
+
+def colour_scene(element: str, bsdf_id: str = "paint") -> str:
+    return (f'<scene version="0.5.0"><shape type="sphere" id="ball"><bsdf type="diffuse" id="{bsdf_id}">{element}'
+            f'</bsdf></shape></scene>')
+
+
+@pytest.mark.parametrize("element, why", [
+    ('<srgb name="reflectance" value="nan"/>', "finite"),
+    ('<srgb name="reflectance" value="inf, 0, 0"/>', "finite"),
+    ('<srgb name="reflectance" value="abc"/>', "not a number"),
+    ('<srgb name="reflectance" value="#GGGGGG"/>', "#RRGGBB"),
+    ('<srgb name="reflectance" value="#fff"/>', "#RRGGBB"),
+    ('<srgb name="reflectance" value="0.1 0.2"/>', "one or three numbers"),
+    ('<srgb name="reflectance" value="-0.5"/>', "negative"),
+    ('<spectrum name="reflectance" value="1e999 0 0"/>', "finite"),
+    ('<spectrum name="reflectance" value="1.2.3 0 0"/>', "not a number"),
+])
+def test_upgrade_refuses_a_malformed_colour_naming_the_element(tmp_path, capsys, element, why):
+    """Item 29: a non-finite or malformed colour is one error line naming the element (tag and
+    name), where it is (the BSDF's id) and the value; nothing is written."""
+    old = tmp_path / "old.xml"
+    old.write_text(colour_scene(element))
+    status, _, err = run(["upgrade", str(old), "-o", str(tmp_path / "new.xml")], capsys)
+    line = one_error_line(err)
+    tag = element.split()[0][1:]
+    value = element.split('value="')[1].split('"')[0]
+    assert status == 2 and f"<{tag} name='reflectance'>" in line and "diffuse 'paint'" in line, line
+    assert f"value={value!r}" in line and why in line and str(old) in line, line
+    assert not (tmp_path / "new.xml").exists()
+
+
+@pytest.mark.parametrize("encoding", ["utf-16", "utf-16-be", "utf-8-sig", "latin-1"])
+def test_upgrade_reads_what_mitsuba_reads(tmp_path, capsys, encoding):
+    """Item 29: Mitsuba's own reader takes a UTF-16 scene with its byte-order mark (and a UTF-8
+    one with a BOM, and one that declares ISO-8859-1): so does ``upgrade``, and its result is UTF-8."""
+    declaration = '<?xml version="1.0" encoding="ISO-8859-1"?>\n' if encoding == "latin-1" else ""
+
+    def encoded(text):
+        data = (declaration + text).encode(encoding)
+        return b"\xfe\xff" + data if encoding == "utf-16-be" else data
+
+    # Mitsuba 3 itself loads a (version 3) scene in this encoding.
+    current = tmp_path / "current.xml"
+    current.write_bytes(encoded(colour_scene('<rgb name="reflectance" value="1, 0, 0"/>', "café")
+                                .replace("0.5.0", "3.0.0")))
+    assert [shape.id() for shape in mi.load_file(str(current)).shapes()] == ["ball"]
+    old, new = tmp_path / "old.xml", tmp_path / "new.xml"
+    old.write_bytes(encoded(colour_scene('<srgb name="reflectance" value="#ff0000"/>', "café")))
+    status, _, err = run(["upgrade", str(old), "-o", str(new)], capsys)
+    assert status == 0, err
+    assert 'id="café"' in new.read_bytes().decode("utf-8")
+    scene = mi.load_file(str(new))
+    assert scene.shapes()[0].bsdf().id() == "café"
+    assert [float(v) for v in np.ravel(mi.traverse(scene.shapes()[0].bsdf())["reflectance.value"])] == [1, 0, 0]
+
+
+def test_upgrade_refuses_undecodable_bytes_in_one_line(tmp_path, capsys):
+    """Item 29: bytes that are not UTF-8 (and no BOM or declaration says otherwise) are one line
+    naming the file and the byte, and saying to save it as UTF-8."""
+    old = tmp_path / "old.xml"
+    old.write_bytes(colour_scene('<srgb name="reflectance" value="0.5"/><!-- caf\xe9 -->').encode("latin-1"))
+    status, _, err = run(["upgrade", str(old), "-o", str(tmp_path / "new.xml")], capsys)
+    line = one_error_line(err)
+    assert status == 2 and str(old) in line and "0xe9" in line and "save it as UTF-8" in line, line
