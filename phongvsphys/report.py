@@ -364,9 +364,15 @@ def _brdf_sections(out_dir: Path) -> dict:
 # The report
 # --------------------------------------------------------------------------------------
 
+def _printable(path: str) -> str:
+    """``path`` as text the page can hold: a name that is not UTF-8 (``os.fsdecode``'s
+    surrogate escapes) with each such byte as ``\\udcXX``, as ``repr`` writes it."""
+    return path.encode("utf-8", "backslashreplace").decode("utf-8")
+
+
 def _scene_name(path: str, taken: set) -> str:
     """A folder name for ``path``'s outputs that no other scene (or page file) has taken."""
-    base = Path(path).stem or "scene"
+    base = _printable(Path(path).stem) or "scene"
     name, k = base, 2
     while name in taken:
         name, k = f"{base}-{k}", k + 1
@@ -468,14 +474,14 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size
             except (ValueError, OSError, RuntimeError) as exc:
                 if _interrupt_in(exc) is not None:
                     raise
-                error = _one_line(exc)
-                error = error if path in error else f"{path}: {error}"  # say which scene, once
+                error, shown = _one_line(exc), _printable(path)
+                error = error if shown in error else f"{shown}: {error}"  # say which scene, once
                 if strict:
                     raise ValueError(error) from None
                 shutil.rmtree(staging / name, ignore_errors=True)  # nothing half-written
-                entry = {"name": name, "path": path, "status": "failed", "error": error}
-                data["failed"].append(path)
-                say(f"{path}: FAILED: {entry['error']}")
+                entry = {"name": name, "path": shown, "status": "failed", "error": error}
+                data["failed"].append(shown)
+                say(f"{shown}: FAILED: {entry['error']}")
             else:
                 b = entry["budget"]
                 say(f"{path}: {b['width']}x{b['height']} px, {b['spp']} spp, "

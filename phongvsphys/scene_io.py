@@ -241,6 +241,13 @@ def _count(value, what: str, label: str, upper: int) -> int:
 
 
 def _check_path(path: str) -> None:
+    try:
+        path.encode("utf-8")
+    except UnicodeEncodeError:
+        # A name that is not UTF-8 (os.fsdecode's surrogate escapes): Mitsuba's parser takes
+        # UTF-8 strings only, and would fail with a TypeError naming no scene.
+        raise ValueError(f"cannot load scene {path!r}: its file name is not valid UTF-8, which Mitsuba "
+                         f"cannot open; rename it") from None
     if os.path.isdir(path):
         raise IsADirectoryError(f"scene path is a folder, not a Mitsuba XML file: {path}")
     if not os.path.exists(path):
@@ -262,8 +269,8 @@ def open_scene(scene, width: int | None = None, height: int | None = None, spp: 
     """
     import mitsuba as mi
 
-    if isinstance(scene, (str, os.PathLike)):
-        path = os.fspath(scene)
+    if isinstance(scene, (str, bytes, os.PathLike)):
+        path = os.fsdecode(scene)
         _check_path(path)
         label, source = path, path
     elif isinstance(scene, dict):

@@ -5,6 +5,8 @@ files, malformed colours, odd encodings and file names, broken meshes, degenerat
 Each test names its item of the review in its docstring; scenes are written into ``tmp_path``.
 """
 
+import json
+import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -206,3 +208,29 @@ def test_upgrade_refuses_undecodable_bytes_in_one_line(tmp_path, capsys):
     status, _, err = run(["upgrade", str(old), "-o", str(tmp_path / "new.xml")], capsys)
     line = one_error_line(err)
     assert status == 2 and str(old) in line and "0xe9" in line and "save it as UTF-8" in line, line
+
+
+POINT_SCENE = (Path(__file__).resolve().parents[1] / "scenes" / "lecture_point.xml").read_text()
+
+
+def test_a_scene_file_name_that_is_not_utf8_is_one_line_and_the_others_still_render(tmp_path, capsys):
+    """Item 13: a scene named with a byte that is not UTF-8 (b"sc\\xe8ne.xml") is refused in one
+    line naming it (its repr) by ``render``; in ``report FOLDER`` that scene fails alone and
+    the other scenes of the folder still render onto the page."""
+    folder = tmp_path / "scenes"
+    folder.mkdir()
+    bad = folder / os.fsdecode(b"sc\xe8ne.xml")
+    bad.write_text(POINT_SCENE)
+    (folder / "good.xml").write_text(POINT_SCENE)
+    status, _, err = run(["render", str(bad), "--step", "physical", "-o", str(tmp_path / "r.png"),
+                          "--spp", "2", "--size", "16"], capsys)
+    line = one_error_line(err)
+    assert status == 2 and repr(str(bad)) in line and "not valid UTF-8" in line, line
+    assert not (tmp_path / "r.png").exists()
+    status, _, err = run(["report", str(folder), "-o", str(tmp_path / "report"), "--spp", "2", "--size", "16",
+                          "--quiet"], capsys)
+    assert status == 1, err
+    data = json.loads((tmp_path / "report" / "report.json").read_text(encoding="utf-8"))
+    assert [(s["name"], s["status"]) for s in data["scenes"]] == [("good", "ok"), ("sc\\udce8ne", "failed")]
+    assert "not valid UTF-8" in data["scenes"][1]["error"] and "good" not in data["failed"][0]
+    assert "sc\\udce8ne.xml" in (tmp_path / "report" / "index.html").read_text(encoding="utf-8")
