@@ -108,11 +108,52 @@ class SceneSource:
         try:
             parser.transform_all(config, state)
             scene = parser.instantiate(config, state)
-        except RuntimeError as exc:
-            raise ValueError(f"cannot load scene {self.label}: {one_line(str(exc))}") from None
+        except (RuntimeError, UnicodeDecodeError) as exc:
+            message = mitsuba_message(exc)
+            raise ValueError(f"cannot load scene {self.label}: {_culprit(parser, state, message)}"
+                             f"{one_line(message)}") from None
         if not isinstance(scene, mi.Scene):
             raise ValueError(f"{self.label} holds a {type(scene).__name__}, not a <scene>")
         return scene
+
+
+def mitsuba_message(exc: Exception) -> str:
+    """The text of the Mitsuba exception ``exc``, printable. Mitsuba quotes what it could not
+    read (a PLY header's garbage token), and a message with bytes that are not UTF-8 reaches
+    Python as a ``UnicodeDecodeError`` holding the message's bytes: those are decoded here,
+    each bad byte as ``\\xNN``; control characters are escaped the same way."""
+    if isinstance(exc, UnicodeDecodeError) and isinstance(exc.object, (bytes, bytearray)):
+        text = bytes(exc.object).decode("utf-8", "backslashreplace")
+    else:
+        text = str(exc)
+    return "".join(ch if ch.isprintable() or ch in "\n\t" else f"\\x{ord(ch):02x}" for ch in text)
+
+
+def _culprit(parser, state, message: str) -> str:
+    """``"shape 'ID' (file 'mesh.ply'): "`` for the node of ``state`` at the location
+    ``"At FILE (line L, col C)"`` that Mitsuba's ``message`` names, or ``""``: Mitsuba says
+    where in the file, this says which object (its id) and which file it was reading."""
+    import re
+
+    import mitsuba as mi
+
+    found = re.search(r"At (.+? \(line \d+, col \d+\))", message)
+    if not found:
+        return ""
+    for node in state.nodes:
+        try:
+            location = parser.file_location(state, node)
+        except (RuntimeError, TypeError, ValueError):
+            continue
+        if location != found.group(1):
+            continue
+        kind = str(node.type).rsplit(".", 1)[-1].lower() if node.type != mi.ObjectType.Unknown else "object"
+        ident = node.props.id()
+        what = f"{kind} {ident!r}" if ident else f"{kind} ({node.props.plugin_name()})"
+        if "filename" in node.props.keys():
+            what += f" (file {str(node.props['filename'])!r})"
+        return what + ": "
+    return ""
 
 
 def _transplant(donor, state):
@@ -153,8 +194,8 @@ def _parse(parser, config, source, parameters, label):
                     node.type = mi.ObjectType.BSDF
             return state
         return parser.parse_file(config, source, **{k: str(v) for k, v in parameters.items()})
-    except RuntimeError as exc:
-        raise ValueError(f"cannot load scene {label}: {one_line(str(exc))}") from None
+    except (RuntimeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"cannot load scene {label}: {one_line(mitsuba_message(exc))}") from None
 
 
 def _children(state, index, object_type):

@@ -234,3 +234,21 @@ def test_a_scene_file_name_that_is_not_utf8_is_one_line_and_the_others_still_ren
     assert [(s["name"], s["status"]) for s in data["scenes"]] == [("good", "ok"), ("sc\\udce8ne", "failed")]
     assert "not valid UTF-8" in data["scenes"][1]["error"] and "good" not in data["failed"][0]
     assert "sc\\udce8ne.xml" in (tmp_path / "report" / "index.html").read_text(encoding="utf-8")
+
+
+def test_a_garbage_ply_mesh_names_the_scene_the_shape_and_the_mesh_file(tmp_path, capsys):
+    """Item 28 (scene half): a PLY file whose header holds bytes that are not UTF-8 is one line
+    naming the scene file, the shape's id and the mesh file (not "'utf-8' codec can't decode")."""
+    (tmp_path / "bad.ply").write_bytes(b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+                                       b"\x8c\xbd\xf2\x06 end_header\n\x00\x01")
+    scene = tmp_path / "mesh.xml"
+    scene.write_text(POINT_SCENE.replace(
+        '<shape type="sphere" id="sphere">',
+        '<shape type="ply" id="blob"><string name="filename" value="bad.ply"/></shape>'
+        '<shape type="sphere" id="sphere">'))
+    status, _, err = run(["render", str(scene), "--step", "physical", "-o", str(tmp_path / "r.png"),
+                          "--spp", "2", "--size", "16"], capsys)
+    line = one_error_line(err)
+    assert status == 2 and "codec" not in line, line
+    assert str(scene) in line and "shape 'blob' (file 'bad.ply')" in line and "\\x8c" in line, line
+    assert line.isprintable(), line
