@@ -171,10 +171,18 @@ def _area_light(emitter, area_samples: int):
     # cross(u, v); flipping half_v covers the same points and puts AreaLight's side right.
     ps = shape.sample_position(0.0, mi.Point2f(0.5, 0.5))
     normal = np.asarray(ps.n, dtype=np.float64).reshape(3, -1)[:, 0]
+    if np.linalg.norm(np.cross(half_u, half_v)) == 0.0:
+        # A to_world that flattens the shape onto a line or a point (a zero scale): Mitsuba
+        # renders it as nothing, the lecture's area light has no surface to sample.
+        raise ValueError(f"{owner}: its area is zero (to_world maps the {AREA_SHAPE_CLASSES[shape.class_name()]} "
+                         f"onto a line or a point), so it emits nothing; remove it or give it a size")
     if np.dot(np.cross(half_u, half_v), normal) < 0.0:
         half_v = -half_v
-    return AreaLight(tuple(center), tuple(half_u), tuple(half_v), radiance,
-                     shape=AREA_SHAPE_CLASSES[shape.class_name()], samples=area_samples)
+    try:
+        return AreaLight(tuple(map(float, center)), tuple(map(float, half_u)), tuple(map(float, half_v)), radiance,
+                         shape=AREA_SHAPE_CLASSES[shape.class_name()], samples=area_samples)
+    except ValueError as exc:
+        raise ValueError(f"{owner}: {exc}") from None
 
 
 def lights_from_scene(scene, area_samples: int = 256, attenuation=None, spot_exponent=None) -> list:

@@ -73,7 +73,7 @@ def _vector(value, name: str, nonzero: bool = False) -> tuple[float, float, floa
     """A 3-vector of finite floats; ``nonzero`` rejects the zero vector (a direction)."""
     result = _triple(value, name, "a 3-vector")
     if nonzero and math.sqrt(sum(c * c for c in result)) == 0.0:
-        raise ValueError(f"{name} must not be the zero vector, got {value!r}")
+        raise ValueError(f"{name} must not be the zero vector, got {result!r}")  # plain floats, not NumPy's reprs
     return result
 
 

@@ -252,3 +252,29 @@ def test_a_garbage_ply_mesh_names_the_scene_the_shape_and_the_mesh_file(tmp_path
     assert status == 2 and "codec" not in line, line
     assert str(scene) in line and "shape 'blob' (file 'bad.ply')" in line and "\\x8c" in line, line
     assert line.isprintable(), line
+
+
+def test_a_zero_area_light_names_the_emitter_without_numpy_reprs(tmp_path, capsys):
+    """Item 36: an area light whose to_world has a zero scale is one line naming the emitter
+    (its id and plugin) and its shape and saying its area is zero; no NumPy reprs."""
+    scene = tmp_path / "zero.xml"
+    scene.write_text(POINT_SCENE.replace(
+        '<shape type="sphere" id="sphere">',
+        '<shape type="rectangle" id="panel"><transform name="to_world"><scale x="0" y="1" z="1"/>'
+        '<translate y="3"/></transform><emitter type="area" id="softbox"><rgb name="radiance" value="1"/>'
+        '</emitter></shape><shape type="sphere" id="sphere">'))
+    status, _, err = run(["render", str(scene), "--step", "lecture", "-o", str(tmp_path / "r.png"),
+                          "--spp", "2", "--size", "16"], capsys)
+    line = one_error_line(err)
+    assert status == 2 and "area emitter 'softbox' on shape 'panel'" in line and "area is zero" in line, line
+    assert "np." not in line and not (tmp_path / "r.png").exists()
+
+
+def test_an_area_light_with_a_zero_half_axis_says_so_in_plain_numbers():
+    """Item 36: ``AreaLight``'s own check prints plain floats, even for NumPy inputs."""
+    from phongvsphys.lights import AreaLight
+
+    zero = tuple(np.zeros(3))
+    with pytest.raises(ValueError) as caught:
+        AreaLight(zero, zero, (np.float64(0.0), np.float64(1.0), np.float64(0.0)), 1.0)
+    assert str(caught.value) == "half_u must not be the zero vector, got (0.0, 0.0, 0.0)"
