@@ -129,8 +129,10 @@ def _inline_includes(root: ET.Element, base_dir: Path, out_dir: Path, source: st
     fixes (``<srgb>``, spectrum triples) then reach the included files, whose own copies are
     never changed, and the upgraded scene is one self-contained file. Mitsuba inlines an
     include the same way (a ``<scene>`` root: its children; another root: the element).
-    Parameters: ``source`` the including file's name for messages; ``stack`` the files being
-    inlined (an include loop is refused). Returns one change line per file inlined.
+    A file of another generation than ``root`` (0.x in 3.x or the reverse) is left to Mitsuba's
+    parser, which upgrades each file by its own version. Parameters: ``source`` the including
+    file's name for messages; ``stack`` the files being inlined (an include loop is refused).
+    Returns one change line per file inlined.
     """
     changes = []
     parents = {child: parent for parent in root.iter() for child in parent}
@@ -145,9 +147,16 @@ def _inline_includes(root: ET.Element, base_dir: Path, out_dir: Path, source: st
         if resolved in stack:
             raise UserError(f"upgrade: {source} includes {name!r}, which includes itself (an include loop)")
         included = _read_xml(path, "the included file")
-        if _major(included) != _major(root):
-            raise UserError(f"upgrade: {source} (version {root.get('version')}) includes {name!r} "
-                            f"(version {included.get('version')}): upgrade the included file on its own")
+        if included.get("version") is None:  # Mitsuba requires one; inlined, the file takes the scene's
+            changes.append(f"include {name!r}: no version attribute, read as version {root.get('version')} "
+                           f"(the including scene's)")
+        elif _major(included) != _major(root):
+            # Another generation's file: Mitsuba's parser upgrades each file by its own version,
+            # so it is left to it (the written scene holds its content all the same).
+            element.set("filename", str(resolved))
+            changes.append(f"include {name!r}: version {included.get('version')} (the scene's is "
+                           f"{root.get('version')}), read by Mitsuba's parser as it is")
+            continue
         changes += _relocate_paths(included, resolved.parent, out_dir)
         changes += _inline_includes(included, resolved.parent, out_dir, str(path), stack + (resolved,))
         content = list(included) if included.tag == "scene" else [included]

@@ -278,3 +278,25 @@ def test_an_area_light_with_a_zero_half_axis_says_so_in_plain_numbers():
     with pytest.raises(ValueError) as caught:
         AreaLight(zero, zero, (np.float64(0.0), np.float64(1.0), np.float64(0.0)), 1.0)
     assert str(caught.value) == "half_u must not be the zero vector, got (0.0, 0.0, 0.0)"
+
+
+def test_upgrade_reads_an_include_of_another_version_or_of_none(tmp_path, capsys):
+    """Item 25: an included Mitsuba 3 file in a 0.5 scene is left to Mitsuba's parser (which
+    upgrades each file by its own version), and one without a version takes the scene's."""
+    (tmp_path / "current.xml").write_text('<bsdf type="diffuse" id="new" version="3.0.0">'
+                                          '<rgb name="reflectance" value="0.25"/></bsdf>')
+    (tmp_path / "unversioned.xml").write_text('<bsdf type="diffuse" id="old"><srgb name="reflectance" value="1"/>'
+                                              '</bsdf>')
+    old = tmp_path / "old.xml"
+    old.write_text('<scene version="0.5.0"><include filename="current.xml"/><include filename="unversioned.xml"/>'
+                   '<shape type="sphere" id="a"><ref id="new"/></shape>'
+                   '<shape type="sphere" id="b"><ref id="old"/></shape></scene>')
+    new = tmp_path / "out" / "new.xml"
+    status, _, err = run(["upgrade", str(old), "-o", str(new)], capsys)
+    assert status == 0, err
+    assert "version 3.0.0 (the scene's is 0.5.0), read by Mitsuba's parser" in err
+    assert "'unversioned.xml': no version attribute, read as version 0.5.0" in err
+    scene = mi.load_file(str(new))
+    reflectance = {shape.id(): float(np.ravel(mi.traverse(shape.bsdf())["reflectance.value"])[0])
+                   for shape in scene.shapes()}
+    assert reflectance == pytest.approx({"a": 0.25, "b": 1.0})
