@@ -16,7 +16,7 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from phongvsphys import cli, scene_xml
+from phongvsphys import cli, scene_io, scene_xml
 from phongvsphys.fitting import PhongParams
 
 pytestmark = pytest.mark.usefixtures("private_cache")  # conftest: each test its own cache
@@ -78,6 +78,10 @@ def test_upgrade_keeps_every_id(tmp_path, capsys):
     assert sorted(shape.bsdf().id() for shape in scene.shapes()) == ["inner", "mat"]
     assert [emitter.id() for emitter in scene.emitters()] == ["lamp"]
     assert scene.sensors()[0].id() == "cam"
+    # What the report reads: the shapes by their ids (not "sphere#6"), the physical sibling found.
+    source = scene_io.open_scene(new)
+    assert [(b.id, b.shapes) for b in source.bsdfs] == [("mat", ["ball"]), ("inner", ["ball2"])]
+    assert scene_io.node_index(source, "mat.physical") is not None
 
 
 def test_fit_scene_keeps_every_id(tmp_path):
