@@ -281,14 +281,21 @@ def _count(value, what: str, label: str, upper: int) -> int:
     return number
 
 
-def _check_path(path: str) -> None:
+def is_utf8_name(path) -> bool:
+    """Whether the file name ``path`` (str or path) is UTF-8: one that is not (``os.fsdecode``'s
+    surrogate escapes) cannot be given to Mitsuba, which takes UTF-8 strings only and fails
+    with a ``TypeError`` naming no file."""
     try:
-        path.encode("utf-8")
+        os.fsdecode(path).encode("utf-8")
     except UnicodeEncodeError:
-        # A name that is not UTF-8 (os.fsdecode's surrogate escapes): Mitsuba's parser takes
-        # UTF-8 strings only, and would fail with a TypeError naming no scene.
+        return False
+    return True
+
+
+def _check_path(path: str) -> None:
+    if not is_utf8_name(path):
         raise ValueError(f"cannot load scene {path!r}: its file name is not valid UTF-8, which Mitsuba "
-                         f"cannot open; rename it") from None
+                         f"cannot open; rename it")
     if os.path.isdir(path):
         raise IsADirectoryError(f"scene path is a folder, not a Mitsuba XML file: {path}")
     if not os.path.exists(path):

@@ -134,6 +134,8 @@ def _inline_includes(root: ET.Element, base_dir: Path, out_dir: Path, source: st
     file's name for messages; ``stack`` the files being inlined (an include loop is refused).
     Returns one change line per file inlined.
     """
+    from .scene_io import is_utf8_name
+
     changes = []
     parents = {child: parent for parent in root.iter() for child in parent}
     for element in [e for e in root.iter() if e.tag == "include"]:
@@ -153,6 +155,9 @@ def _inline_includes(root: ET.Element, base_dir: Path, out_dir: Path, source: st
         elif _major(included) != _major(root):
             # Another generation's file: Mitsuba's parser upgrades each file by its own version,
             # so it is left to it (the written scene holds its content all the same).
+            if not is_utf8_name(resolved):
+                raise UserError(f"upgrade: {source} includes {name!r}: its file name is not valid UTF-8, which "
+                                f"Mitsuba cannot open; rename it")
             element.set("filename", str(resolved))
             changes.append(f"include {name!r}: version {included.get('version')} (the scene's is "
                            f"{root.get('version')}), read by Mitsuba's parser as it is")
@@ -409,6 +414,11 @@ def replace_bsdf(scene_path: str, bsdf_id: str, params, note: str = "") -> Rewri
     """
     import mitsuba as mi
 
+    from .scene_io import is_utf8_name
+
+    if not is_utf8_name(scene_path):
+        raise UserError(f"fit: the scene {str(scene_path)!r}: its file name is not valid UTF-8, which Mitsuba "
+                        f"cannot open; rename it")
     config = _parser_config()
     try:
         state = mi.parser.parse_file(config, str(scene_path))

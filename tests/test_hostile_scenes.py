@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from phongvsphys import cli, scene_io, scene_xml
+from phongvsphys.errors import UserError
 from phongvsphys.fitting import PhongParams
 
 pytestmark = pytest.mark.usefixtures("private_cache")  # conftest: each test its own cache
@@ -304,3 +305,24 @@ def test_upgrade_reads_an_include_of_another_version_or_of_none(tmp_path, capsys
     reflectance = {shape.id(): float(np.ravel(mi.traverse(shape.bsdf())["reflectance.value"])[0])
                    for shape in scene.shapes()}
     assert reflectance == pytest.approx({"a": 0.25, "b": 1.0})
+
+
+def test_upgrade_and_fit_scene_with_file_names_that_are_not_utf8(tmp_path, capsys):
+    """Item 13, the rewrites: ``upgrade`` reads a scene whose name is not UTF-8 (its header
+    comment shows the byte escaped), refuses such an output name in one line (Mitsuba could not
+    open it) and writes nothing; ``fit --scene``'s rewrite refuses such a scene in one line."""
+    old = tmp_path / os.fsdecode(b"l\xe8gacy.xml")
+    old.write_text(IDS_SCENE)
+    new = tmp_path / "new.xml"
+    status, _, err = run(["upgrade", str(old), "-o", str(new)], capsys)
+    assert status == 0, err
+    assert "Upgraded from l\\udce8gacy.xml" in new.read_text(encoding="utf-8")
+    bad_out = tmp_path / os.fsdecode(b"n\xe8w.xml")
+    status, _, err = run(["upgrade", str(old), "-o", str(bad_out)], capsys)
+    line = one_error_line(err)
+    assert status == 2 and repr(str(bad_out)) in line and "not valid UTF-8" in line, line
+    assert set(os.listdir(os.fsencode(tmp_path))) - {b"cache"} == {os.fsencode(old.name), b"new.xml"}
+    params = PhongParams(diffuse=(0.3, 0.2, 0.1), specular=(0.2, 0.2, 0.2), exponent=20.0, lobe="phong")
+    with pytest.raises(UserError, match="not valid UTF-8") as caught:
+        scene_xml.replace_bsdf(str(old), "mat", params)
+    assert repr(str(old)) in str(caught.value)

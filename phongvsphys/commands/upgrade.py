@@ -18,6 +18,7 @@ import typer
 
 from ..errors import UserError
 from ..output import check_output_file
+from ..scene_io import is_utf8_name
 
 
 def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = True, echo=print,
@@ -34,6 +35,9 @@ def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = 
     old, new = Path(old), check_output_file(Path(new))
     if not old.is_file():
         raise UserError(f"upgrade: no such scene file: {old}")
+    if not is_utf8_name(new.resolve()):
+        raise UserError(f"upgrade: the output {str(new)!r}: its name is not valid UTF-8, which Mitsuba cannot "
+                        f"open; give another -o")
     if new.exists() and new.resolve() == old.resolve():
         raise UserError(f"upgrade: the output {new} is the input; give another -o (the old scene is kept)")
     phongvsphys.set_variant(variant)
@@ -42,7 +46,9 @@ def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = 
     from .. import scene_xml
 
     rewrite = scene_xml.upgrade_scene(scene_xml.read_scene_text(old), str(old), old.parent, new.parent)
-    header = scene_xml.xml_comment(f"Upgraded from {old.name} to Mitsuba {scene_xml.SCENE_VERSION} by phongvsphys "
+    # The old name as the header can hold it (one that is not UTF-8 with its bytes escaped).
+    old_name = old.name.encode("utf-8", "backslashreplace").decode("utf-8")
+    header = scene_xml.xml_comment(f"Upgraded from {old_name} to Mitsuba {scene_xml.SCENE_VERSION} by phongvsphys "
                                    f"upgrade. The phong BSDF is phongvsphys's plugin: import phongvsphys and call "
                                    f"phongvsphys.set_variant() before mitsuba.load_file.")
     for line in rewrite.changes:
