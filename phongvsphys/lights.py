@@ -44,7 +44,7 @@ def _finite_float(value, name: str) -> float:
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a number, got {value!r}") from None
     if not math.isfinite(number):
-        raise ValueError(f"{name} must be finite, got {value!r}")
+        raise ValueError(f"{name} must be finite, got {number!r}")  # a plain float, not NumPy's repr
     return number
 
 

@@ -213,8 +213,8 @@ def _fix_before_parsing(text: str, source: str, base_dir: Path | None = None,
 
     Parameters: ``text`` the scene XML; ``source`` its name in messages; ``base_dir`` the
     folder the scene was read from (``None``: includes are found from the working folder);
-    ``out_dir`` the folder its upgrade goes to. Returns the
-    fixed XML (comments kept) and the list of changes.
+    ``out_dir`` the folder its upgrade goes to. Returns the fixed XML (comments kept) and the
+    list of changes.
     """
     import colour
 

@@ -283,6 +283,9 @@ def test_an_area_light_with_a_zero_half_axis_says_so_in_plain_numbers():
     with pytest.raises(ValueError) as caught:
         AreaLight(zero, zero, (np.float64(0.0), np.float64(1.0), np.float64(0.0)), 1.0)
     assert str(caught.value) == "half_u must not be the zero vector, got (0.0, 0.0, 0.0)"
+    with pytest.raises(ValueError) as caught:
+        AreaLight((np.float64("nan"), 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), 1.0)
+    assert str(caught.value) == "center must be finite, got nan"
 
 
 def test_upgrade_reads_an_include_of_another_version_or_of_none(tmp_path, capsys):
