@@ -164,6 +164,7 @@ def _inline_includes(root: ET.Element, base_dir: Path, out_dir: Path, source: st
             continue
         changes += _relocate_paths(included, resolved.parent, out_dir)
         changes += _inline_includes(included, resolved.parent, out_dir, str(path), stack + (resolved,))
+        changes += _fix_colours(included, str(path))  # here, so that its messages name that file
         content = list(included) if included.tag == "scene" else [included]
         if included.tag != "scene":
             included.attrib.pop("version", None)
@@ -216,13 +217,22 @@ def _fix_before_parsing(text: str, source: str, base_dir: Path | None = None,
     ``out_dir`` the folder its upgrade goes to. Returns the fixed XML (comments kept) and the
     list of changes.
     """
-    import colour
-
     root = _parse_xml(text, source)
     base = Path(base_dir) if base_dir is not None else Path.cwd()
     out = Path(out_dir) if out_dir is not None else base
     changes = _relocate_paths(root, base, out) if base_dir is not None and out_dir is not None else []
     changes += _inline_includes(root, base, out, source)
+    changes += _fix_colours(root, source)
+    return ET.tostring(root, encoding="unicode"), changes
+
+
+def _fix_colours(root: ET.Element, source: str) -> list[str]:
+    """The 0.x colours of ``root`` (the file ``source``, named in messages) made Mitsuba 3's:
+    a ``<spectrum>`` of three numbers and an ``<srgb>`` become ``<rgb>``; a malformed or
+    non-finite colour is a one-line :class:`UserError`. Returns one change line per colour."""
+    import colour
+
+    changes = []
     parents = {child: parent for parent in root.iter() for child in parent}
     for element in list(root.iter()):
         owner = _element_name(parents[element]) if element in parents else "scene"
@@ -243,7 +253,7 @@ def _fix_before_parsing(text: str, source: str, base_dir: Path | None = None,
             element.set("value", ", ".join(f"{v:.6g}" for v in (linear * 3 if len(linear) == 1 else linear)))
             changes.append(f"{owner}: <srgb name={name!r} value={value!r}> -> linear <rgb value=\"{element.get('value')}\"> "
                            f"(Mitsuba 3 has no <srgb>)")
-    return ET.tostring(root, encoding="unicode"), changes
+    return changes
 
 
 def _bad_colour(element: ET.Element, owner: str, source: str, why: str) -> UserError:

@@ -329,3 +329,16 @@ def test_upgrade_and_fit_scene_with_file_names_that_are_not_utf8(tmp_path, capsy
     with pytest.raises(UserError, match="not valid UTF-8") as caught:
         scene_xml.replace_bsdf(str(old), "mat", params)
     assert repr(str(old)) in str(caught.value)
+
+
+def test_a_malformed_colour_in_an_included_file_names_that_file(tmp_path, capsys):
+    """Items 25 and 29: the error line of a bad ``<srgb>`` in an included file names that file."""
+    (tmp_path / "paint.xml").write_text('<bsdf type="diffuse" id="paint" version="0.5.0">'
+                                        '<srgb name="reflectance" value="#12345"/></bsdf>')
+    old = tmp_path / "old.xml"
+    old.write_text('<scene version="0.5.0"><include filename="paint.xml"/>'
+                   '<shape type="sphere"><ref id="paint"/></shape></scene>')
+    status, _, err = run(["upgrade", str(old), "-o", str(tmp_path / "new.xml")], capsys)
+    line = one_error_line(err)
+    assert status == 2 and str(tmp_path / "paint.xml") in line and "value='#12345'" in line, line
+    assert not (tmp_path / "new.xml").exists()
