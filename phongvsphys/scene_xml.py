@@ -14,6 +14,8 @@ Everything here needs an active Mitsuba variant (the parser is variant-specific)
 
 from __future__ import annotations
 
+import codecs
+import math
 import os
 import re
 import xml.etree.ElementTree as ET
@@ -84,13 +86,11 @@ def _element_name(element: ET.Element) -> str:
 
 def _relocate_paths(root: ET.Element, base_dir: Path, out_dir: Path) -> list[str]:
     """Make the relative file names of the scene ``root`` (read from ``base_dir``) right for a
-    copy written to ``out_dir``: ``<include>``s become absolute (the parser inlines them), and
-    each ``<string name="filename">`` (meshes, textures) that exists is made relative to ``out_dir``."""
+    copy written to ``out_dir``: each ``<string name="filename">`` (meshes, textures) that
+    exists is made relative to ``out_dir``. (``<include>``s are inlined: :func:`_inline_includes`.)"""
     changes = []
     for element in root.iter():
-        if element.tag == "include" and element.get("filename") and not os.path.isabs(element.get("filename")):
-            element.set("filename", str((base_dir / element.get("filename")).resolve()))
-        elif element.tag == "string" and element.get("name") == "filename":
+        if element.tag == "string" and element.get("name") == "filename":
             value = element.get("value", "")
             if value and not os.path.isabs(value) and (base_dir / value).exists():
                 moved = os.path.relpath((base_dir / value).resolve(), out_dir.resolve())
@@ -100,46 +100,192 @@ def _relocate_paths(root: ET.Element, base_dir: Path, out_dir: Path) -> list[str
     return changes
 
 
-def _fix_before_parsing(text: str, source: str, base_dir: Path | None = None,
-                        out_dir: Path | None = None) -> tuple[str, list[str]]:
-    """What Mitsuba 3's parser refuses to read at all: spectrum triples and ``<srgb>``; and,
-    with ``base_dir`` and ``out_dir``, the file names (:func:`_relocate_paths`).
-
-    Parameters: ``text`` the scene XML; ``source`` its name in messages; ``base_dir`` the
-    folder the scene was read from; ``out_dir`` the folder its upgrade goes to. Returns the
-    fixed XML (comments kept) and the list of changes.
-    """
-    import colour
-
+def _read_xml(path: Path, what: str) -> ET.Element:
+    """The root element (comments kept) of the XML file ``path``; ``what`` names it in messages."""
     try:
-        root = ET.fromstring(text, parser=ET.XMLParser(target=ET.TreeBuilder(insert_comments=True)))
+        text = read_scene_text(path)
+    except OSError as exc:
+        raise UserError(f"upgrade: cannot read {what} {path}: {exc.strerror or exc}") from None
+    return _parse_xml(text, f"{what} {path}")
+
+
+def _parse_xml(text: str, source: str) -> ET.Element:
+    """The root element (comments kept) of the XML ``text``, or a :class:`UserError` naming ``source``."""
+    try:
+        return ET.fromstring(text, parser=ET.XMLParser(target=ET.TreeBuilder(insert_comments=True)))
     except ET.ParseError as exc:
         raise UserError(f"upgrade: {source} is not valid XML ({exc})") from None
-    changes = _relocate_paths(root, Path(base_dir), Path(out_dir)) if base_dir is not None and out_dir is not None \
-        else []
+
+
+def _major(root: ET.Element) -> str:
+    """``"0.x"`` for a Mitsuba 0.x file's ``root``, else ``"3"`` (what Mitsuba's upgrade tells apart)."""
+    return "0.x" if (root.get("version") or "").strip().startswith("0.") else "3"
+
+
+def _inline_includes(root: ET.Element, base_dir: Path, out_dir: Path, source: str,
+                     stack: tuple = ()) -> list[str]:
+    """Replace each ``<include filename=...>`` of ``root`` (read from ``base_dir``) by the file's
+    content, itself relocated for ``out_dir`` and with its own includes inlined: the pre-parse
+    fixes (``<srgb>``, spectrum triples) then reach the included files, whose own copies are
+    never changed, and the upgraded scene is one self-contained file. Mitsuba inlines an
+    include the same way (a ``<scene>`` root: its children; another root: the element).
+    A file of another generation than ``root`` (0.x in 3.x or the reverse) is left to Mitsuba's
+    parser, which upgrades each file by its own version. Parameters: ``source`` the including
+    file's name for messages; ``stack`` the files being inlined (an include loop is refused).
+    Returns one change line per file inlined.
+    """
+    from .scene_io import is_utf8_name
+
+    changes = []
+    parents = {child: parent for parent in root.iter() for child in parent}
+    for element in [e for e in root.iter() if e.tag == "include"]:
+        name = element.get("filename")
+        if not name:
+            raise UserError(f"upgrade: {source} has an <include> without a filename")
+        path = Path(name) if os.path.isabs(name) else base_dir / name
+        if not path.is_file():
+            raise UserError(f"upgrade: {source} includes {name!r}, which is not a file ({path})")
+        resolved = path.resolve()
+        if resolved in stack:
+            raise UserError(f"upgrade: {source} includes {name!r}, which includes itself (an include loop)")
+        included = _read_xml(path, "the included file")
+        if included.get("version") is None:  # Mitsuba requires one; inlined, the file takes the scene's
+            changes.append(f"include {name!r}: no version attribute, read as version {root.get('version')} "
+                           f"(the including scene's)")
+        elif _major(included) != _major(root):
+            # Another generation's file: Mitsuba's parser upgrades each file by its own version,
+            # so it is left to it (the written scene holds its content all the same).
+            if not is_utf8_name(resolved):
+                raise UserError(f"upgrade: {source} includes {name!r}: its file name is not valid UTF-8, which "
+                                f"Mitsuba cannot open; rename it")
+            element.set("filename", str(resolved))
+            changes.append(f"include {name!r}: version {included.get('version')} (the scene's is "
+                           f"{root.get('version')}), read by Mitsuba's parser as it is")
+            continue
+        changes += _relocate_paths(included, resolved.parent, out_dir)
+        changes += _inline_includes(included, resolved.parent, out_dir, str(path), stack + (resolved,))
+        changes += _fix_colours(included, str(path))  # here, so that its messages name that file
+        content = list(included) if included.tag == "scene" else [included]
+        if included.tag != "scene":
+            included.attrib.pop("version", None)
+        parent = parents[element]
+        position = list(parent).index(element)
+        parent.remove(element)
+        for offset, child in enumerate(content):
+            parent.insert(position + offset, child)
+        if content:
+            content[-1].tail = element.tail
+        changes.append(f"include {name!r}: inlined, upgraded with the scene (the file itself is not changed)")
+    return changes
+
+
+#: Byte-order marks and their encodings, longest first (UTF-32's starts as UTF-16's does).
+_BOMS = ((codecs.BOM_UTF32_LE, "utf-32"), (codecs.BOM_UTF32_BE, "utf-32"), (codecs.BOM_UTF8, "utf-8-sig"),
+         (codecs.BOM_UTF16_LE, "utf-16"), (codecs.BOM_UTF16_BE, "utf-16"))
+
+
+def read_scene_text(path: Path, command: str = "upgrade") -> str:
+    """The text of the scene file ``path``, decoded as Mitsuba's XML reader (pugixml) does: by
+    its byte-order mark (UTF-8, UTF-16, UTF-32), else as the encoding its ``<?xml ... encoding=...?>``
+    declares, else UTF-8. A file that does not decode is a one-line :class:`UserError` that
+    names the file and the first bad byte, after ``command``."""
+    data = Path(path).read_bytes()
+    encoding = next((name for bom, name in _BOMS if data.startswith(bom)), None)
+    if encoding is None:
+        declared = re.match(rb"\s*<\?xml[^>]*\bencoding\s*=\s*[\"']([A-Za-z0-9._-]+)[\"']", data)
+        encoding = declared.group(1).decode("ascii") if declared else "utf-8"
+        try:
+            codecs.lookup(encoding)
+        except LookupError:
+            raise UserError(f"{command}: {path}: the XML declaration names the unknown encoding {encoding!r}; "
+                            f"save the file as UTF-8") from None
+    try:
+        return data.decode(encoding)
+    except UnicodeDecodeError as exc:
+        raise UserError(f"{command}: {path} is not {encoding.upper()} text (byte 0x{data[exc.start]:02x} at position "
+                        f"{exc.start}): save it as UTF-8") from None
+
+
+def _fix_before_parsing(text: str, source: str, base_dir: Path | None = None,
+                        out_dir: Path | None = None) -> tuple[str, list[str]]:
+    """What Mitsuba 3's parser refuses to read at all: spectrum triples and ``<srgb>``, in the
+    scene and in the files it includes (inlined: :func:`_inline_includes`); and, with
+    ``base_dir`` and ``out_dir``, the file names (:func:`_relocate_paths`).
+
+    Parameters: ``text`` the scene XML; ``source`` its name in messages; ``base_dir`` the
+    folder the scene was read from (``None``: includes are found from the working folder);
+    ``out_dir`` the folder its upgrade goes to. Returns the fixed XML (comments kept) and the
+    list of changes.
+    """
+    root = _parse_xml(text, source)
+    base = Path(base_dir) if base_dir is not None else Path.cwd()
+    out = Path(out_dir) if out_dir is not None else base
+    changes = _relocate_paths(root, base, out) if base_dir is not None and out_dir is not None else []
+    changes += _inline_includes(root, base, out, source)
+    changes += _fix_colours(root, source)
+    return ET.tostring(root, encoding="unicode"), changes
+
+
+def _fix_colours(root: ET.Element, source: str) -> list[str]:
+    """The 0.x colours of ``root`` (the file ``source``, named in messages) made Mitsuba 3's:
+    a ``<spectrum>`` of three numbers and an ``<srgb>`` become ``<rgb>``; a malformed or
+    non-finite colour is a one-line :class:`UserError`. Returns one change line per colour."""
+    import colour
+
+    changes = []
     parents = {child: parent for parent in root.iter() for child in parent}
     for element in list(root.iter()):
         owner = _element_name(parents[element]) if element in parents else "scene"
         name = element.get("name", "?")
         if element.tag == "spectrum" and _TRIPLE.match(element.get("value", "")):
             values = _TRIPLE.match(element.get("value")).groups()
+            _check_numbers(values, element, owner, source)
             element.tag = "rgb"
             element.set("value", ", ".join(values))
             changes.append(f"{owner}: <spectrum name={name!r}> of three numbers -> <rgb value=\"{', '.join(values)}\"> "
                            f"(Mitsuba 3 reads a spectrum as wavelength:value pairs)")
         elif element.tag == "srgb":
             value = element.get("value", "").strip()
-            if value.startswith("#") and len(value) == 7:
-                encoded = [int(value[i:i + 2], 16) / 255.0 for i in (1, 3, 5)]
-            else:
-                encoded = [float(v) for v in value.replace(",", " ").split()]
+            encoded = _srgb_values(value, element, owner, source)
             # 0.x's <srgb> is a gamma-encoded colour; Mitsuba 3's <rgb> is linear (IEC 61966-2-1 decoding).
             linear = [float(v) for v in colour.cctf_decoding(encoded, function="sRGB")]
             element.tag = "rgb"
             element.set("value", ", ".join(f"{v:.6g}" for v in (linear * 3 if len(linear) == 1 else linear)))
             changes.append(f"{owner}: <srgb name={name!r} value={value!r}> -> linear <rgb value=\"{element.get('value')}\"> "
                            f"(Mitsuba 3 has no <srgb>)")
-    return ET.tostring(root, encoding="unicode"), changes
+    return changes
+
+
+def _bad_colour(element: ET.Element, owner: str, source: str, why: str) -> UserError:
+    """The one-line error for the colour ``element`` (inside ``owner``) of the scene ``source``."""
+    return UserError(f"upgrade: {source}: <{element.tag} name={element.get('name', '?')!r}> in {owner} has "
+                     f"value={element.get('value', '')!r}: {why}")
+
+
+def _check_numbers(values, element: ET.Element, owner: str, source: str, negative: bool = True) -> list[float]:
+    """``values`` (strings) as finite floats (non-negative unless ``negative``), or :func:`_bad_colour`."""
+    try:
+        numbers = [float(v) for v in values]
+    except ValueError:
+        raise _bad_colour(element, owner, source, "not a number") from None
+    if not all(math.isfinite(v) for v in numbers):
+        raise _bad_colour(element, owner, source, "a colour must be finite")
+    if not negative and any(v < 0 for v in numbers):
+        raise _bad_colour(element, owner, source, "a colour must not be negative")
+    return numbers
+
+
+def _srgb_values(value: str, element: ET.Element, owner: str, source: str) -> list[float]:
+    """The gamma-encoded components of a 0.x ``<srgb value=...>``: ``#RRGGBB`` or one or three
+    finite, non-negative numbers; anything else is :func:`_bad_colour`."""
+    if value.startswith("#"):
+        if not re.fullmatch(r"#[0-9a-fA-F]{6}", value):
+            raise _bad_colour(element, owner, source, "a hex colour is #RRGGBB, six hex digits")
+        return [int(value[i:i + 2], 16) / 255.0 for i in (1, 3, 5)]
+    parts = value.replace(",", " ").split()
+    if len(parts) not in (1, 3):
+        raise _bad_colour(element, owner, source, "an sRGB colour is #RRGGBB or one or three numbers")
+    return _check_numbers(parts, element, owner, source, negative=False)
 
 
 def _upgrade_nodes(state) -> list[str]:
@@ -209,7 +355,52 @@ def upgrade_scene(text: str, source: str = "<string>", base_dir: Path | None = N
     versions = state.versions
     versions[0] = mi.Version(*(int(part) for part in SCENE_VERSION.split(".")))
     state.versions = versions
-    return Rewrite(mi.parser.write_string(state), changes)
+    return Rewrite(write_keeping_ids(state), changes)
+
+
+#: The name of the marker property that carries a node's id through ``write_string``.
+_ID_MARKER = "phongvsphys_id_marker"
+
+
+def write_keeping_ids(state) -> str:
+    """``mitsuba.parser.write_string(state)`` with every node's ``id`` written.
+
+    Mitsuba's writer writes the id of a node only where a ``<ref>`` uses it, so a sensor,
+    shape, emitter or BSDF named for the user (or the sibling ``<bsdf id="ID.physical">``
+    that the tools look up by name) would lose its name. Each node with an id carries it
+    through the writer as a marker ``<string>`` child, which is then taken out and made the
+    element's ``id`` again. Parameter ``state``: a ``mitsuba.parser.ParserState`` (not changed).
+    """
+    import mitsuba as mi
+
+    marked = []
+    for node in state.nodes:
+        if node.props.id() and _ID_MARKER not in node.props:
+            node.props[_ID_MARKER] = node.props.id()
+            marked.append(node)
+    try:
+        text = mi.parser.write_string(state)
+    finally:
+        for node in marked:
+            del node.props[_ID_MARKER]
+    if not marked:
+        return text
+    root = ET.fromstring(text)
+    for parent in list(root.iter()):
+        children = list(parent)
+        for position, child in enumerate(children):
+            if child.tag == "string" and child.get("name") == _ID_MARKER:
+                parent.set("id", child.get("value"))
+                # The marker's line goes with it: its tail (the whitespace after it) replaces
+                # the tail of the element before it, or the parent's text.
+                if position > 0:
+                    children[position - 1].tail = child.tail
+                else:
+                    parent.text = child.tail
+                parent.remove(child)
+                if not len(parent) and not (parent.text or "").strip():
+                    parent.text = None  # <bsdf type="diffuse" id="x"/>, as the writer writes it
+    return ET.tostring(root, encoding="unicode")
 
 
 def _camel_names(state) -> set[str]:
@@ -233,6 +424,11 @@ def replace_bsdf(scene_path: str, bsdf_id: str, params, note: str = "") -> Rewri
     """
     import mitsuba as mi
 
+    from .scene_io import is_utf8_name
+
+    if not is_utf8_name(scene_path):
+        raise UserError(f"fit: the scene {str(scene_path)!r}: its file name is not valid UTF-8, which Mitsuba "
+                        f"cannot open; rename it")
     config = _parser_config()
     try:
         state = mi.parser.parse_file(config, str(scene_path))
@@ -251,6 +447,6 @@ def replace_bsdf(scene_path: str, bsdf_id: str, params, note: str = "") -> Rewri
         if key == "type":
             continue
         props[key] = mi.ScalarColor3d(*value["value"]) if isinstance(value, dict) else value
-    text = mi.parser.write_string(state)
+    text = write_keeping_ids(state)
     return Rewrite((xml_comment(note) + "\n" if note else "") + text,
                    [f"bsdf {bsdf_id!r}: {old} -> fitted phong"])

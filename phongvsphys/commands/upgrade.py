@@ -3,7 +3,8 @@
 The rewrite is :func:`phongvsphys.scene_xml.upgrade_scene` (Mitsuba's own parser and
 ``transform_upgrade``, plus what they do not handle); each change is one line on stderr.
 The result is loaded by Mitsuba before it replaces ``NEW.xml`` (so a scene that still does
-not load is reported, and nothing is written), and the input is never overwritten.
+not load is reported, and nothing is written), and the input is never overwritten. The files
+it ``<include>``s are upgraded with it and inlined into ``NEW.xml`` (they are never changed).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import typer
 
 from ..errors import UserError
 from ..output import check_output_file
+from ..scene_io import is_utf8_name
 
 
 def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = True, echo=print,
@@ -33,6 +35,9 @@ def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = 
     old, new = Path(old), check_output_file(Path(new))
     if not old.is_file():
         raise UserError(f"upgrade: no such scene file: {old}")
+    if not is_utf8_name(new.resolve()):
+        raise UserError(f"upgrade: the output {str(new)!r}: its name is not valid UTF-8, which Mitsuba cannot "
+                        f"open; give another -o")
     if new.exists() and new.resolve() == old.resolve():
         raise UserError(f"upgrade: the output {new} is the input; give another -o (the old scene is kept)")
     phongvsphys.set_variant(variant)
@@ -40,8 +45,10 @@ def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = 
 
     from .. import scene_xml
 
-    rewrite = scene_xml.upgrade_scene(old.read_text(encoding="utf-8"), str(old), old.parent, new.parent)
-    header = scene_xml.xml_comment(f"Upgraded from {old.name} to Mitsuba {scene_xml.SCENE_VERSION} by phongvsphys "
+    rewrite = scene_xml.upgrade_scene(scene_xml.read_scene_text(old), str(old), old.parent, new.parent)
+    # The old name as the header can hold it (one that is not UTF-8 with its bytes escaped).
+    old_name = old.name.encode("utf-8", "backslashreplace").decode("utf-8")
+    header = scene_xml.xml_comment(f"Upgraded from {old_name} to Mitsuba {scene_xml.SCENE_VERSION} by phongvsphys "
                                    f"upgrade. The phong BSDF is phongvsphys's plugin: import phongvsphys and call "
                                    f"phongvsphys.set_variant() before mitsuba.load_file.")
     for line in rewrite.changes:
@@ -77,5 +84,8 @@ def register(app: typer.Typer) -> None:
         check: bool = typer.Option(True, "--check/--no-check", help="Load the result in Mitsuba before writing it."),
         variant: Optional[str] = typer.Option(None, "--variant", help="Mitsuba variant (default: best available)."),
     ) -> None:
-        """Make a Mitsuba 0.5/0.6 scene load in Mitsuba 3 with the phong plugin; list each change on stderr."""
+        """Make a Mitsuba 0.5/0.6 scene load in Mitsuba 3 with the phong plugin; list each change on stderr.
+
+        The files the scene <include>s are upgraded too and inlined: NEW.xml is one self-contained file, and the included files (like OLD.xml) are not changed.
+        """
         run_upgrade(old, out, variant, check, echo=typer.echo, report=lambda line: typer.echo(line, err=True))
