@@ -164,11 +164,18 @@ def _from_cache(meta: dict, arrays: dict) -> dict:
     colour = lambda values: tuple(float(c) for c in values)  # noqa: E731
     params = fitting.PhongParams(colour(f["diffuse"]), colour(f["specular"]), float(f["exponent"]), str(f["lobe"]))
     fit = fitting.PhongFit(params, float(f["error"]), float(f["relative_error"]), float(f["reference_norm"]),
-                           np.asarray(arrays["loss_history"], dtype=float), int(f["starts"]), float(f["seconds"]))
+                           np.asarray(arrays["loss_history"], dtype=float), _starts(f["starts"]), float(f["seconds"]))
     residual = fitting.ResidualMap(arrays["theta_h_edges"], arrays["theta_d_edges"], arrays["share"],
                                    meta["residual"]["regions"], meta["residual"]["underestimated"],
                                    meta["residual"]["peak_half_width_deg"])
     return {"row": row, "fit": fit, "residual": residual}
+
+
+def _starts(starts) -> list:
+    """The per-start records of a cached fit (:attr:`~phongvsphys.fitting.PhongFit.starts`)."""
+    if not isinstance(starts, list) or not all(isinstance(s, dict) for s in starts):
+        raise TypeError("starts must be a list of records")
+    return starts
 
 
 def _fit_one_uncached(spec, bsdf, lobe: str, settings, grid, unconstrained: bool) -> dict:
