@@ -374,9 +374,9 @@ class _MaterialValues:
         self.emission = _colour(material.emission)
         self.energy_scale = _scalar(material.energy_scale)
         self.lobe = material.lobe
-        # The phong BSDF's lobe-selection probability (Mitsuba 0.6): luminance of k_s over k_d + k_s.
-        kd, ks = _luminance(material.diffuse), _luminance(material.specular)
-        self.specular_weight = _scalar(ks / (kd + ks) if kd + ks > 0.0 else 0.5)
+        # The phong BSDF's lobe-selection probability (Mitsuba 0.6).
+        weight = model.specular_sampling_weight(_luminance(material.diffuse), _luminance(material.specular))
+        self.specular_weight = _scalar(weight)
 
     def at(self, point_index):
         """The values of the points ``point_index`` (for arrays of (point, sample) pairs)."""
@@ -626,18 +626,14 @@ class ChainConvention:
         sample = context.random_2d(ids, stream=context.next_stream())
 
         mat = mat.at(point_index)
-        # The lobe samples and its pdf in the local frame (N = +z), as the phong BSDF has them.
-        lobe = model.lobe(mat.lobe)
+        # The phong BSDF's own mixture and density, in the local frame (N = +z).
+        mixture = model.PhongMixture(mat.lobe, mat.specular_weight)
         frame = mi.Frame3f(n)
         local_view = frame.to_local(v)
-        lobe_dir, _ = lobe.sample(sample, local_view, mat.shininess)
-        local_light = dr.select(rng_choice < mat.specular_weight, lobe_dir,
-                                mi.warp.square_to_cosine_hemisphere(sample))
+        local_light, _ = mixture.sample(rng_choice, sample, local_view, mat.shininess)
 
         def bsdf_pdf(local):
-            """Density of the mixture above (the lobe with probability w_s, else the cosine)."""
-            return mat.specular_weight * lobe.pdf(local, local_view, mat.shininess) + \
-                (1.0 - mat.specular_weight) * mi.warp.square_to_cosine_hemisphere_pdf(local)
+            return mixture.pdf(local, local_view, mat.shininess)
 
         cos_light = mi.Frame3f.cos_theta(local_light)
         cos_pdf = mi.warp.square_to_cosine_hemisphere_pdf(local_light)
@@ -648,12 +644,8 @@ class ChainConvention:
         visible = _visible(context.visibility, p, _Incidence(to_light, unbounded, False), geometric_n)
         inv_pdf = dr.select(valid & visible, dr.rcp(dr.select(valid, pdf, 1.0)), 0.0)
 
-        normal = mi.Vector3f(0.0, 0.0, 1.0)
-
-        def brdf_cos(local):
-            return (mat.diffuse * model.diffuse_brdf()
-                    + mat.specular * lobe.eval(normal, local, local_view, mat.shininess)) * \
-                (mat.energy_scale * dr.maximum(mi.Frame3f.cos_theta(local), 0.0))
+        def brdf_cos(local):  # the physical BRDF (normalised lobe, energy scale), times N.L
+            return mixture.eval(mat.diffuse, mat.specular, local, local_view, mat.shininess) * mat.energy_scale
 
         environment = context.environment
         if environment is None:

@@ -35,6 +35,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from . import model
+
 #: Microfacet distributions the roughness mapping knows (Mitsuba's names).
 DISTRIBUTIONS = ("beckmann", "ggx")
 
@@ -75,8 +77,7 @@ class PhongEquivalent:
     def energy_scale(self) -> float:
         """The factor the ``phong`` plugin applies to both reflectances: ``0.99/max(k_d+k_s)`` or 1."""
         peak = float(np.max(np.asarray(self.diffuse) + np.asarray(self.specular)))
-        # The 1e-6 is the plugin's own: k_d + k_s = 1, rounded up in float32, is no violation.
-        return 0.99 / peak if self.ensure_energy_conservation and peak > 1.0 + 1e-6 else 1.0
+        return model.energy_scale(peak, self.ensure_energy_conservation)
 
     def rendered(self) -> "PhongEquivalent":
         """The material with the plugin's energy rescale applied: the values Mitsuba renders with."""
@@ -89,7 +90,7 @@ class PhongEquivalent:
     @property
     def conserves_energy(self) -> bool:
         """Whether ``k_d + k_s <= 1`` in every channel (the normalised lobes then conserve energy)."""
-        return bool(np.max(np.add(self.diffuse, self.specular)) <= 1.0 + 1e-6)
+        return bool(np.max(np.add(self.diffuse, self.specular)) <= 1.0 + model.ENERGY_TOLERANCE)
 
     @classmethod
     def from_bsdf(cls, bsdf, lobe: str = "blinn") -> "PhongEquivalent":
@@ -751,9 +752,7 @@ def _normalised_specular(phong: PhongEquivalent, ks):
         return ks
     import mitsuba as mi
 
-    from . import model
-    norm = (model.phong_normalization if phong.lobe == "phong" else model.blinn_normalization)(
-        mi.Float(float(phong.exponent)))
+    norm = model.lobe(phong.lobe).normalization(mi.Float(float(phong.exponent)))
     return ks / float(np.asarray(norm).reshape(-1)[0])
 
 

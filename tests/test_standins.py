@@ -393,7 +393,7 @@ def test_measured_albedos_are_kept_across_runs_and_a_damaged_cache_is_ignored(tm
     cache = mapping._MeasuredAlbedos()
     calls = []
     measure = lambda: calls.append(1) or (0.25, 0.5)  # noqa: E731
-    assert cache.get("probe", measure) == [0.25, 0.5]
-    assert mapping._MeasuredAlbedos().get("probe", measure) == [0.25, 0.5] and len(calls) == 1
+    assert cache.get("probe", measure, count=2) == [0.25, 0.5]
+    assert mapping._MeasuredAlbedos().get("probe", measure, count=2) == [0.25, 0.5] and len(calls) == 1
     (tmp_path / "phongvsphys" / "albedo.json").write_text("{not json")
-    assert mapping._MeasuredAlbedos().get("probe", measure) == [0.25, 0.5] and len(calls) == 2
+    assert mapping._MeasuredAlbedos().get("probe", measure, count=2) == [0.25, 0.5] and len(calls) == 2

@@ -228,19 +228,16 @@ def make_phong_bsdf_class():
 
             # Mitsuba 0.6: if max(k_d + k_s) > 1, warn once and scale both down to 0.99.
             peak = self._peak_reflectance(kd_max, ks_max)
-            scale = 1.0
-            # (The 1e-6 keeps k_d + k_s = 1, rounded up in float32, from counting as a violation.)
-            if self.m_ensure_energy and peak > 1.0 + 1e-6:
-                scale = 0.99 / peak
+            scale = model.energy_scale(peak, self.m_ensure_energy)
+            if scale != 1.0:
                 if not self.m_warned:
                     mi.Log(mi.LogLevel.Warn,
                            f"phong: max(k_d + k_s) = {peak:.4g} > 1 violates energy conservation; "
                            f"scaling both by {scale:.4g} (set ensure_energy_conservation=false to keep them)")
                     self.m_warned = True
             kd_lum, ks_lum = self._mean_luminance(self.m_diffuse, kd_mean), self._mean_luminance(self.m_specular, ks_mean)
-            total = kd_lum + ks_lum
             # Clipped to [0, 1]: a probability, even for textures whose mean alone was checked.
-            weight = min(max(ks_lum / total, 0.0), 1.0) if total > 0 else 0.5
+            weight = model.specular_sampling_weight(kd_lum, ks_lum)
             self.m_scale_value, self.m_specular_weight_value = scale, weight
             # Opaque, not literals: new parameter values (an optimiser's steps) then reuse the
             # compiled kernels instead of baking new constants into new ones.
@@ -301,10 +298,10 @@ def make_phong_bsdf_class():
             return (ctx.is_enabled(mi.BSDFFlags.GlossyReflection, 0),
                     ctx.is_enabled(mi.BSDFFlags.DiffuseReflection, 1))
 
-        def _sampling_weight(self, has_specular, has_diffuse):
-            if has_specular and has_diffuse:
-                return self.m_specular_weight
-            return 1.0 if has_specular else 0.0
+        def _mixture(self, ctx):
+            """The BSDF's mixture of lobes (:class:`phongvsphys.model.PhongMixture`) for ``ctx``'s components."""
+            has_specular, has_diffuse = self._lobes(ctx)
+            return model.PhongMixture(self.m_lobe, self.m_specular_weight, has_specular, has_diffuse)
 
         @staticmethod
         def _non_negative(value):
@@ -316,25 +313,16 @@ def make_phong_bsdf_class():
 
         def _eval_pdf(self, ctx, si, wo, active):
             """BSDF value times cos(theta_o), and the sampling density of ``wo``."""
-            has_specular, has_diffuse = self._lobes(ctx)
+            mixture = self._mixture(ctx)
             wi = si.wi
-            cos_i, cos_o = mi.Frame3f.cos_theta(wi), mi.Frame3f.cos_theta(wo)
-            active = active & (cos_i > 0.0) & (cos_o > 0.0)
-            normal = mi.Vector3f(0.0, 0.0, 1.0)
+            active = active & (mi.Frame3f.cos_theta(wi) > 0.0) & (mi.Frame3f.cos_theta(wo) > 0.0)
             exponent = self._non_negative(self.m_exponent.eval_1(si, active))
-
-            value = dr.zeros(mi.UnpolarizedSpectrum)
-            pdf = mi.Float(0.0)
-            w_s = self._sampling_weight(has_specular, has_diffuse)
-            if has_specular:
-                # (wo, wi) as (L, V): see phongvsphys.model, "Direction convention" (reciprocal either way).
-                k_s = self._non_negative(self.m_specular.eval(si, active))
-                value += k_s * self.m_lobe.eval(normal, wo, wi, exponent, self.m_normalized)
-                pdf += w_s * self.m_lobe.pdf(wo, wi, exponent)
-            if has_diffuse:
-                value += self._non_negative(self.m_diffuse.eval(si, active)) * model.diffuse_brdf()
-                pdf += (1.0 - w_s) * mi.warp.square_to_cosine_hemisphere_pdf(wo)
-            value = value * (self.m_scale * cos_o)
+            # Textures are evaluated only for the components the context enables.
+            k_s = self._non_negative(self.m_specular.eval(si, active)) if mixture.has_specular else 0.0
+            k_d = self._non_negative(self.m_diffuse.eval(si, active)) if mixture.has_diffuse else 0.0
+            # (wo, wi) as (L, V): see phongvsphys.model, "Direction convention" (reciprocal either way).
+            value = mi.UnpolarizedSpectrum(mixture.eval(k_d, k_s, wo, wi, exponent, self.m_normalized)) * self.m_scale
+            pdf = mi.Float(mixture.pdf(wo, wi, exponent))
             return (dr.select(active, value, 0.0), dr.select(active, pdf, 0.0))
 
         def eval(self, ctx, si, wo, active=True):
@@ -357,15 +345,10 @@ def make_phong_bsdf_class():
             if not (has_specular or has_diffuse):
                 return bs, dr.zeros(mi.Spectrum)
 
-            w_s = self._sampling_weight(has_specular, has_diffuse)
-            choose_specular = active & (sample1 < w_s)
             exponent = dr.detach(self._non_negative(self.m_exponent.eval_1(si, active)))
-
-            # The pdf of the mixture is recomputed by _eval_pdf below; the lobe's own is unused.
-            wo_specular, _ = self.m_lobe.sample(sample2, si.wi, exponent)
-            wo_diffuse = mi.warp.square_to_cosine_hemisphere(sample2)
-
-            bs.wo = dr.select(choose_specular, wo_specular, wo_diffuse)
+            # The pdf of the mixture is computed by _eval_pdf below (both components may give wo).
+            bs.wo, choose_specular = self._mixture(ctx).sample(sample1, sample2, si.wi, exponent)
+            choose_specular = active & choose_specular
             bs.eta = 1.0
             bs.sampled_component = dr.select(choose_specular, mi.UInt32(0), mi.UInt32(1))
             bs.sampled_type = dr.select(choose_specular, mi.UInt32(+mi.BSDFFlags.GlossyReflection),
