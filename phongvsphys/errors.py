@@ -1,4 +1,6 @@
-"""The one exception type for bad user input; the CLI turns it into a one-line error, exit 2."""
+"""The exception types of bad input and failed writes; the CLI turns each into a one-line error, exit 2."""
+
+from __future__ import annotations
 
 #: Longest error line the tools print (a 100 KB BSDF spec in a message is cut).
 MAX_ERROR_CHARS = 500
@@ -32,3 +34,15 @@ class VariantUnavailableError(UserError, RuntimeError):
 class Terminated(KeyboardInterrupt):
     """SIGTERM, raised as an interrupt (see :func:`phongvsphys.output.terminate_as_interrupt`) so
     that a terminated run cleans up exactly like one stopped with Ctrl-C; the CLI exits 143."""
+
+
+class WriteError(OSError):
+    """Writing an output failed (a full disk, an exceeded quota, an I/O error): the run stops
+    and the previous output is kept. ``errno`` is the cause's (or ``None``); the message says
+    what could not be written and why, on one line."""
+
+    def __init__(self, code: int | None, message: str):
+        super().__init__(code, message)
+
+    def __str__(self) -> str:
+        return self.strerror

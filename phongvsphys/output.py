@@ -35,7 +35,7 @@ import time
 from pathlib import Path
 from urllib.parse import quote
 
-from .errors import Terminated, UserError
+from .errors import Terminated, UserError, WriteError
 
 #: The file in an output folder that lists what phongvsphys wrote there.
 MANIFEST = ".phongvsphys-manifest.json"
@@ -51,6 +51,38 @@ NESTED_MARKERS = ("sweep.json",)
 # so that a later run can tell a dead run's leftovers from a live run's work.
 _HOST = re.sub(r"[^A-Za-z0-9.]", "", socket.gethostname())[:64] or "host"
 _TEMP_NAME = re.compile(r"^\.phongvsphys-(?:staging|old)-(\d+)@([A-Za-z0-9.]*)-[A-Za-z0-9_]+$")
+
+
+#: ``errno`` values that mean no more can be written at all: the disk (or the user's quota) is full.
+_FULL = frozenset(c for c in (errno.ENOSPC, getattr(errno, "EDQUOT", None)) if c is not None)
+# Mitsuba's FileStream says why a write failed in words (``strerror``), not as an ``errno``.
+_MITSUBA_WRITE = re.compile(r"\[FileStream\].*I/O error while attempting to write \d+ bytes: (.+?)\s*$", re.S)
+_ERRNO_OF = {os.strerror(code): code for code in errno.errorcode}
+
+
+def write_error(exc: BaseException, out, full_only: bool = False) -> WriteError | None:
+    """``exc`` as a :class:`~phongvsphys.errors.WriteError` naming ``out`` if it is a failed
+    write, else ``None``.
+
+    Parameters: ``exc``: what writing raised (an ``OSError``, or the ``RuntimeError`` of
+    Mitsuba's ``FileStream``); ``out``: the output (folder or file) that could not be
+    written, named in the message; ``full_only``: only a full disk or quota counts (where
+    ``exc`` may also come from reading).
+    """
+    if isinstance(exc, WriteError):
+        return exc
+    if isinstance(exc, OSError):
+        code, reason = exc.errno, exc.strerror or str(exc)
+    elif isinstance(exc, RuntimeError) and (match := _MITSUBA_WRITE.search(str(exc))):
+        reason = match.group(1)
+        code = _ERRNO_OF.get(reason)
+    else:
+        return None
+    if full_only and code not in _FULL:
+        return None
+    what = {errno.ENOSPC: "the disk is full"}.get(code, "the disk quota is exceeded" if code in _FULL else "")
+    kept = f"the previous {out} is kept as it was" if os.path.lexists(out) else "nothing was written"
+    return WriteError(code, f"cannot write {out}: {what + ' (' + reason + ')' if what else reason}; {kept}")
 
 
 def _same_or_inside(path: Path, folder: Path) -> bool:
@@ -305,10 +337,16 @@ def staged_folder(out: Path, kind: str, sources=()):
     staging = _temp_folder(target.parent, "staging")
     try:
         with terminate_as_interrupt():
-            yield staging
-            with _locked([target.parent, target]):
-                check_output_folder(out, kind, sources)  # again: another run may have written meanwhile
-                _swap_in(staging, target, kind)
+            try:
+                yield staging
+                with _locked([target.parent, target]):
+                    check_output_folder(out, kind, sources)  # again: another run may have written meanwhile
+                    _swap_in(staging, target, kind)
+            except OSError as exc:  # a full disk: say so (the old ``out`` is kept, as on any error)
+                error = write_error(exc, out, full_only=True)
+                if error is None:
+                    raise
+                raise error from exc
     finally:
         shutil.rmtree(staging, ignore_errors=True)  # on success: the old folder, swapped out
         for folder in reversed(made):  # parents this call created for a run that failed

@@ -41,8 +41,9 @@ from pathlib import Path
 import numpy as np
 
 from . import metrics
+from .errors import WriteError
 from .output import (UNDEFINED, check_output_folder, dumps_strict, foreign_entries, relative_link, staged_folder,
-                     strict_json)
+                     strict_json, write_error)
 
 #: Film long side and samples per pixel of ``phongvsphys report`` by default, and of ``--quick``.
 DEFAULT_SIZE, DEFAULT_SPP = 64, 16
@@ -388,9 +389,12 @@ def _one_line(exc: BaseException) -> str:
     return one_line(message)
 
 
-def _render_scene(path: str, folder: Path, name: str, settings: dict, stand_ins: dict | None = None) -> dict:
+def _render_scene(path: str, folder: Path, name: str, settings: dict, stand_ins: dict | None = None,
+                  out_dir: Path | None = None) -> dict:
     """The budget of one scene, its images and chart written into ``folder``: its page entry.
-    ``stand_ins`` (BSDF id -> dict) apply to the scene's ``phong`` BSDFs of those ids."""
+    ``stand_ins`` (BSDF id -> dict) apply to the scene's ``phong`` BSDFs of those ids;
+    ``out_dir``: the report folder, named when writing fails (a
+    :class:`~phongvsphys.errors.WriteError`: the whole run's failure, not the scene's)."""
     from . import error_budget
     from .scene_io import PHONG_PLUGINS, open_scene
 
@@ -399,9 +403,17 @@ def _render_scene(path: str, folder: Path, name: str, settings: dict, stand_ins:
         ids = {b.id for b in open_scene(path).bsdfs if b.plugin in PHONG_PLUGINS}
         settings = dict(settings, stand_ins={k: v for k, v in stand_ins.items() if k in ids} or None)
     result = error_budget.budget(path, **settings)
-    folder.mkdir()
-    images = _write_images(folder, name, result)
-    _budget_chart(folder / "budget.svg", result)
+    try:
+        folder.mkdir()
+        images = _write_images(folder, name, result)
+        _budget_chart(folder / "budget.svg", result)
+    except (OSError, RuntimeError) as exc:
+        # Writing into the staging folder failed (a full disk): the report cannot be complete,
+        # and an image-less page must not replace the previous one.
+        error = write_error(exc, out_dir or folder.parent)
+        if error is None:
+            raise
+        raise error from exc
     display_width, display_height = _display_size(result.width, result.height)
     return {"name": name, "path": path, "status": "ok", "error": None,
             "budget": _explain_undefined(result.as_dict()), "images": images,
@@ -464,7 +476,9 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size
         for path in scenes:
             name = _scene_name(path, taken)
             try:
-                entry = _render_scene(path, staging / name, name, settings, stand_ins)
+                entry = _render_scene(path, staging / name, name, settings, stand_ins, out_dir)
+            except WriteError:
+                raise
             except (ValueError, OSError, RuntimeError) as exc:
                 if _interrupt_in(exc) is not None:
                     raise

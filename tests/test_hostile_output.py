@@ -1,0 +1,102 @@
+"""Issue 20, part 2 (the hostile review of the new surfaces): what the tools write, where and how.
+
+Each test names the review's item it reproduces. A full disk, a device or a link at an output
+path, permissions, foreign files, odd names, relative XDG paths and out-of-memory renders must
+each give one clear line and leave whatever the user had exactly as it was.
+"""
+
+import errno
+import os
+import stat
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from phongvsphys import cli, output, report
+
+ROOT = Path(__file__).resolve().parents[1]
+POINT_SCENE = (ROOT / "scenes" / "lecture_point.xml").read_text()
+TINY_ARGS = ["--quick", "--spp", "2", "--size", "16", "-q"]
+
+
+def write_scene(folder: Path, name: str = "point.xml", text: str = POINT_SCENE) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / name
+    path.write_text(text)
+    return path
+
+
+def snapshot(folder: Path) -> dict:
+    """Every file under ``folder`` with its bytes: equal snapshots mean nothing changed."""
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def one_error_line(stderr: str) -> str:
+    assert "Traceback" not in stderr, stderr
+    errors = [line for line in stderr.splitlines() if line.startswith("phongvsphys: error: ")]
+    assert len(errors) == 1, stderr
+    return errors[0]
+
+
+def leftovers(folder: Path) -> list:
+    return [p.name for p in folder.iterdir() if p.name.startswith(".phongvsphys-")]
+
+
+# ---- 2: a full disk never replaces the previous report ----------------------------------
+
+def _mitsuba_disk_full(path, *args, **kwargs):
+    # What mi.Bitmap.write / mi.util.write_bitmap raise on a full tmpfs (checked on a 700 KB one).
+    raise RuntimeError(f'[FileStream] "{path}": I/O error while attempting to write 8192 bytes: '
+                       f'No space left on device')
+
+
+def _python_write_error(code):
+    def fails(path, *args, **kwargs):
+        raise OSError(code, os.strerror(code), str(path))
+    return fails
+
+
+@pytest.mark.parametrize("target, fake, needle", [
+    ("_write_png", _mitsuba_disk_full, "the disk is full"),
+    ("_budget_chart", _python_write_error(errno.ENOSPC), "the disk is full"),
+    ("_budget_chart", _python_write_error(errno.EDQUOT), "disk quota"),
+    ("_write_png", _python_write_error(errno.EIO), os.strerror(errno.EIO)),
+])
+def test_item2_write_error_in_a_scenes_images_keeps_the_old_report(tmp_path, monkeypatch, capsys, target, fake,
+                                                                   needle):
+    """A write error while a scene's images are written is no failure of that scene: the run
+    stops, the previous report stays byte for byte, one line says why."""
+    scene = write_scene(tmp_path / "scenes")
+    out = tmp_path / "out"
+    assert cli.main(["report", str(scene), *TINY_ARGS, "-o", str(out)]) == 0
+    before = snapshot(out)
+    capsys.readouterr()
+    monkeypatch.setattr(report, target, fake)
+    assert cli.main(["report", str(scene), *TINY_ARGS, "-o", str(out)]) in (1, 2)
+    line = one_error_line(capsys.readouterr().err)
+    assert needle in line and str(out) in line, line
+    assert snapshot(out) == before
+    assert not leftovers(tmp_path)
+
+
+def test_item2_full_disk_while_writing_the_page_keeps_the_old_report(tmp_path, monkeypatch, capsys):
+    scene = write_scene(tmp_path / "scenes")
+    out = tmp_path / "out"
+    assert cli.main(["report", str(scene), *TINY_ARGS, "-o", str(out)]) == 0
+    before = snapshot(out)
+    capsys.readouterr()
+    write_text = Path.write_text
+
+    def full_for_the_page(self, *args, **kwargs):
+        if self.name == "index.html":
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self))
+        return write_text(self, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "write_text", full_for_the_page)
+    assert cli.main(["report", str(scene), *TINY_ARGS, "-o", str(out)]) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert "the disk is full" in line and str(out) in line, line
+    assert snapshot(out) == before
+    assert not leftovers(tmp_path)
