@@ -193,11 +193,17 @@ def check_output_folder(out: Path, kind: str | None = None, sources=()) -> Path:
 
 
 def check_output_file(path: Path) -> Path:
-    """``path`` as a Path, or an error if it is a folder or its parent is a file (checked before any work)."""
+    """``path`` as a Path, or an error if it is a folder, a device, pipe or socket (or a link
+    to one), or its parent is a file (checked before any work). A link to a regular file
+    (or to nothing yet) is accepted: :func:`atomic_file` writes the file it points to."""
     path = Path(path)
     if path.is_dir():
         raise IsADirectoryError(f"output file is a folder: {path}")
-    for parent in path.parents:
+    if path.exists() and not path.is_file():  # exists() and is_file() follow links
+        shown = f"{path} (a link to {os.path.realpath(path)})" if path.is_symlink() else str(path)
+        raise UserError(f"output {shown} is not a regular file (a device, pipe or socket): "
+                        f"give the path of a file")
+    for parent in Path(os.path.realpath(path)).parents:
         if parent.exists():
             if not parent.is_dir():
                 raise NotADirectoryError(f"cannot write {path}: {parent} is not a folder")
@@ -389,14 +395,25 @@ def terminate_as_interrupt():
 def atomic_file(path: Path, suffix: str = ".tmp"):
     """Yield a temporary file name beside ``path``; on success it is renamed to ``path``, on
     an exception removed, so ``path`` is the old file or the whole new one, never a part.
-    ``suffix``: the temporary name's ending (some writers choose the format by it)."""
+    ``suffix``: the temporary name's ending (some writers choose the format by it).
+
+    ``path`` must be a regular file or new (:func:`check_output_file`); a link is followed:
+    the file it points to is replaced (beside it), the link stays.
+    """
     path = check_output_file(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
+    target = Path(os.path.realpath(path)) if path.is_symlink() else path
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=target.parent)
     os.close(fd)
     try:
-        yield tmp
-        os.replace(tmp, path)
+        try:
+            yield tmp
+            os.replace(tmp, target)
+        except (OSError, RuntimeError) as exc:  # a full disk: say so (the old file is kept)
+            error = write_error(exc, path, full_only=True)
+            if error is None:
+                raise
+            raise error from exc
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)

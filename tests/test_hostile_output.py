@@ -100,3 +100,58 @@ def test_item2_full_disk_while_writing_the_page_keeps_the_old_report(tmp_path, m
     assert "the disk is full" in line and str(out) in line, line
     assert snapshot(out) == before
     assert not leftovers(tmp_path)
+
+
+# ---- 3: single-file outputs write regular files only; a link's target is written ---------
+
+LEGACY = ROOT / "tests" / "data" / "legacy_phong_0.5.xml"
+SPHERES = ROOT / "scenes" / "phong_spheres.xml"
+RENDER = ["render", str(SPHERES), "--step", "lecture", "--size", "8", "--spp", "1", "-o"]
+
+
+def single_file_commands(path: Path) -> dict:
+    """Each command that writes one file, writing ``path``."""
+    return {"render -o": [*RENDER, str(path)], "upgrade -o": ["upgrade", str(LEGACY), "-o", str(path)],
+            "fit --json": ["fit", "roughconductor:alpha=0.1,material=Cu", "--quick", "-q", "--json", str(path)],
+            "fit --xml": ["fit", "roughconductor:alpha=0.1,material=Cu", "--quick", "-q", "--xml", str(path)]}
+
+
+@pytest.mark.parametrize("command", ["render -o", "upgrade -o", "fit --json", "fit --xml"])
+@pytest.mark.parametrize("kind", ["fifo", "link to /dev/null"])
+def test_item3_a_device_or_pipe_at_an_output_path_is_refused(tmp_path, capsys, private_cache, command, kind):
+    path = tmp_path / "out.png"
+    if kind == "fifo":
+        os.mkfifo(path)
+    else:
+        path.symlink_to(os.devnull)
+    null_before = os.stat(os.devnull)
+    assert cli.main(single_file_commands(path)[command]) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert "not a regular file" in line and str(path) in line, line
+    if kind == "fifo":
+        assert stat.S_ISFIFO(os.lstat(path).st_mode)
+    else:
+        assert path.is_symlink() and os.readlink(path) == os.devnull
+    after = os.stat(os.devnull)
+    assert stat.S_ISCHR(after.st_mode) and (after.st_ino, after.st_rdev) == (null_before.st_ino, null_before.st_rdev)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.png"]  # no temporary file left
+
+
+@pytest.mark.parametrize("command, suffix", [("render -o", ".png"), ("upgrade -o", ".xml"), ("fit --json", ".json")])
+def test_item3_a_link_at_an_output_path_writes_its_target(tmp_path, capsys, private_cache, command, suffix):
+    """-o LINK writes the file the link points to (atomically, beside it); the link stays."""
+    target = tmp_path / "real" / f"target{suffix}"
+    target.parent.mkdir()
+    target.write_text("old")
+    link = tmp_path / f"link{suffix}"
+    link.symlink_to(target)
+    argv = single_file_commands(link)[command]
+    assert cli.main(argv + (["--force"] if "--force" in FORCE_COMMANDS.get(command, ()) else [])) == 0, \
+        capsys.readouterr().err
+    assert link.is_symlink() and Path(os.readlink(link)) == target
+    assert target.read_bytes() != b"old" and target.stat().st_size > 0
+    assert sorted(p.name for p in target.parent.iterdir()) == [target.name]
+
+
+#: Commands that refuse to replace an existing file without --force (item 6).
+FORCE_COMMANDS = {}

@@ -9,14 +9,13 @@ not load is reported, and nothing is written), and the input is never overwritte
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 from typing import Optional
 
 import typer
 
 from ..errors import UserError
-from ..output import check_output_file
+from ..output import atomic_file, check_output_file
 
 
 def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = True, echo=print,
@@ -40,18 +39,17 @@ def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = 
 
     from .. import scene_xml
 
-    rewrite = scene_xml.upgrade_scene(old.read_text(encoding="utf-8"), str(old), old.parent, new.parent)
+    real_new = Path(os.path.realpath(new)) if new.is_symlink() else new  # a link: its file is written
+    rewrite = scene_xml.upgrade_scene(old.read_text(encoding="utf-8"), str(old), old.parent, real_new.parent)
     header = scene_xml.xml_comment(f"Upgraded from {old.name} to Mitsuba {scene_xml.SCENE_VERSION} by phongvsphys "
                                    f"upgrade. The phong BSDF is phongvsphys's plugin: import phongvsphys and call "
                                    f"phongvsphys.set_variant() before mitsuba.load_file.")
     for line in rewrite.changes:
         report(f"upgrade: {line}")
-    new.parent.mkdir(parents=True, exist_ok=True)
     # Written beside its destination (so that relative file names in the scene resolve when it
-    # is checked) and renamed into place only once it loads.
-    fd, tmp = tempfile.mkstemp(prefix=f".{new.name}.", suffix=".xml", dir=new.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
+    # is checked) and renamed into place only once it loads (a link: beside the file it names).
+    with atomic_file(new, ".xml") as tmp:
+        with open(tmp, "w", encoding="utf-8") as f:
             f.write(header + "\n" + rewrite.text)
         if check:
             try:
@@ -59,10 +57,6 @@ def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = 
             except Exception as exc:  # Mitsuba's reason, one line
                 raise UserError(f"upgrade: the upgraded scene still does not load in Mitsuba 3: "
                                 f"{scene_xml.last_line(exc)}") from None
-        os.replace(tmp, new)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     echo(f"wrote {new} ({len(rewrite.changes)} changes)")
     return rewrite.changes
 
