@@ -12,8 +12,10 @@ Every command writes through these helpers:
   and a rename; JSON is strict (no ``NaN`` / ``Infinity``, which ``JSON.parse`` rejects).
 * :func:`relative_link`: a link in a page that no URL scheme can hijack.
 
-A failed, interrupted (Ctrl-C, SIGTERM) or concurrent run therefore leaves whatever was there
-before exactly as it was; staging folders of runs that were killed outright (SIGKILL, a
+A replaced folder or file keeps its mode and group (a folder its setgid bit); a new one gets
+what ``mkdir`` / ``open`` would give under the umask. A write error (a full disk) stops the
+run with one line (:func:`write_error`). A failed, interrupted (Ctrl-C, SIGTERM) or concurrent
+run therefore leaves whatever was there before exactly as it was; staging folders of runs that were killed outright (SIGKILL, a
 crash) name their process and are removed by the next run.
 """
 
@@ -29,6 +31,7 @@ import re
 import shutil
 import signal
 import socket
+import stat
 import tempfile
 import threading
 import time
@@ -239,6 +242,49 @@ def remove_stale(folder: Path) -> list[str]:
     return removed
 
 
+def _umask() -> int:
+    """The process's umask: from ``/proc/self/status`` where Linux says it (reading it so
+    changes nothing, which matters with threads), else set and set back."""
+    with contextlib.suppress(OSError, ValueError, IndexError):
+        with open("/proc/self/status", encoding="ascii") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _take_group(path: str | Path, like: Path) -> None:
+    """Give ``path`` the group of the existing ``like`` (and, for a folder, its setgid bit, so
+    that what is made inside gets that group too); nothing if ``like`` does not exist or
+    the group is not ours to give."""
+    try:
+        wanted, have = os.stat(like), os.stat(path)
+    except FileNotFoundError:
+        return
+    if have.st_gid != wanted.st_gid:
+        with contextlib.suppress(OSError):
+            os.chown(path, -1, wanted.st_gid)
+    if stat.S_ISDIR(have.st_mode) and wanted.st_mode & stat.S_ISGID:
+        with contextlib.suppress(OSError):
+            os.chmod(path, stat.S_IMODE(os.stat(path).st_mode) | stat.S_ISGID)
+
+
+def _take_mode(path: str | Path, like: Path, new_mode: int) -> None:
+    """Give ``path`` (a temporary file or staging folder about to replace ``like``) the mode
+    and group of the existing ``like``, or, if there is none, ``new_mode`` less the umask (and
+    the setgid bit that a folder inherited from its parent): what ``open`` / ``mkdir`` would
+    have made, not ``mkstemp``'s / ``mkdtemp``'s 0600 / 0700."""
+    try:
+        mode = stat.S_IMODE(os.stat(like).st_mode)
+    except FileNotFoundError:
+        mode = (new_mode & ~_umask()) | (os.stat(path).st_mode & stat.S_ISGID)
+    else:
+        _take_group(path, like)  # first: a change of group clears the setgid bit
+    os.chmod(path, mode)
+
+
 def _temp_folder(parent: Path, what: str) -> Path:
     return Path(tempfile.mkdtemp(prefix=f".phongvsphys-{what}-{os.getpid()}@{_HOST}-", dir=parent))
 
@@ -303,6 +349,7 @@ def _swap_in(staging: Path, out: Path, kind: str) -> None:
     manifest = {"tool": "phongvsphys", "kind": kind, "entries": entries, "pid": os.getpid(), "written": time.time()}
     (staging / MANIFEST).write_text(json.dumps(manifest, indent=1), encoding="utf-8")
     if not out.exists():
+        _take_mode(staging, out, 0o777)
         os.rename(staging, out)
         return
     keep = foreign_entries(out, kind) | (
@@ -315,6 +362,7 @@ def _swap_in(staging: Path, out: Path, kind: str) -> None:
         for name in sorted(keep):
             os.rename(out / name, staging / name)
             carried.append(name)
+        _take_mode(staging, out, 0o777)  # last: the old folder's mode may forbid writing into it
         _exchange(staging, out)
     except BaseException:
         for name in carried:  # put the kept entries back where they were
@@ -344,6 +392,7 @@ def staged_folder(out: Path, kind: str, sources=()):
     try:
         with terminate_as_interrupt():
             try:
+                _take_group(staging, target)  # what is made inside gets the folder's group
                 yield staging
                 with _locked([target.parent, target]):
                     check_output_folder(out, kind, sources)  # again: another run may have written meanwhile
@@ -398,7 +447,8 @@ def atomic_file(path: Path, suffix: str = ".tmp"):
     ``suffix``: the temporary name's ending (some writers choose the format by it).
 
     ``path`` must be a regular file or new (:func:`check_output_file`); a link is followed:
-    the file it points to is replaced (beside it), the link stays.
+    the file it points to is replaced (beside it), the link stays. The new file has the old
+    one's mode and group, or, if new, the mode ``open`` gives (0666 less the umask).
     """
     path = check_output_file(path)
     target = Path(os.path.realpath(path)) if path.is_symlink() else path
@@ -408,6 +458,7 @@ def atomic_file(path: Path, suffix: str = ".tmp"):
     try:
         try:
             yield tmp
+            _take_mode(tmp, target, 0o666)
             os.replace(tmp, target)
         except (OSError, RuntimeError) as exc:  # a full disk: say so (the old file is kept)
             error = write_error(exc, path, full_only=True)

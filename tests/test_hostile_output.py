@@ -155,3 +155,66 @@ def test_item3_a_link_at_an_output_path_writes_its_target(tmp_path, capsys, priv
 
 #: Commands that refuse to replace an existing file without --force (item 6).
 FORCE_COMMANDS = {}
+
+
+# ---- 5: outputs keep the modes and groups the user gave them; new ones follow the umask ----
+
+def another_gid() -> int | None:
+    """A group this process may give its files other than its own (any, as root), or ``None``."""
+    if os.geteuid() == 0:
+        return 4242
+    return next((g for g in os.getgroups() if g != os.getegid()), None)
+
+
+@pytest.fixture
+def umask_022():
+    old = os.umask(0o022)
+    yield
+    os.umask(old)
+
+
+def test_item5_a_rewritten_report_folder_keeps_its_mode_group_and_setgid(tmp_path, umask_022):
+    out = tmp_path / "out"
+    with output.staged_folder(out, "report") as staging:
+        (staging / "index.html").write_text("old")
+    gid = another_gid()
+    if gid is not None:
+        os.chown(out, -1, gid)
+    os.chmod(out, 0o2775)  # after chown, which may clear setgid
+    with output.staged_folder(out, "report") as staging:
+        (staging / "scene").mkdir()
+        (staging / "scene" / "a.png").write_text("new")
+    assert stat.S_IMODE(out.stat().st_mode) == 0o2775
+    if gid is not None:
+        assert out.stat().st_gid == gid
+        assert (out / "scene").stat().st_gid == gid and (out / "scene" / "a.png").stat().st_gid == gid
+
+
+@pytest.mark.parametrize("mask, mode", [(0o022, 0o755), (0o027, 0o750)])
+def test_item5_a_new_report_folder_follows_the_umask(tmp_path, mask, mode):
+    old = os.umask(mask)
+    try:
+        with output.staged_folder(tmp_path / "out", "report") as staging:
+            (staging / "index.html").write_text("new")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "out").stat().st_mode) == mode
+
+
+def test_item5_single_files_follow_the_umask_or_keep_their_mode(tmp_path, capsys, private_cache, umask_022):
+    image = tmp_path / "new.png"
+    assert cli.main([*RENDER, str(image)]) == 0, capsys.readouterr().err
+    assert stat.S_IMODE(image.stat().st_mode) == 0o644
+    numbers = tmp_path / "fit.json"
+    numbers.write_text("old")
+    os.chmod(numbers, 0o640)
+    gid = another_gid()
+    if gid is not None:
+        os.chown(numbers, -1, gid)
+    assert cli.main(single_file_commands(numbers)["fit --json"]) == 0, capsys.readouterr().err
+    assert numbers.read_text() != "old"
+    assert stat.S_IMODE(numbers.stat().st_mode) == 0o640
+    if gid is not None:
+        assert numbers.stat().st_gid == gid
+    output.write_text_atomic(tmp_path / "plain.txt", "x")
+    assert stat.S_IMODE((tmp_path / "plain.txt").stat().st_mode) == 0o644
