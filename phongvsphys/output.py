@@ -195,10 +195,12 @@ def check_output_folder(out: Path, kind: str | None = None, sources=()) -> Path:
     return out
 
 
-def check_output_file(path: Path) -> Path:
+def check_output_file(path: Path, replace: bool = True) -> Path:
     """``path`` as a Path, or an error if it is a folder, a device, pipe or socket (or a link
     to one), or its parent is a file (checked before any work). A link to a regular file
-    (or to nothing yet) is accepted: :func:`atomic_file` writes the file it points to."""
+    (or to nothing yet) is accepted: :func:`atomic_file` writes the file it points to.
+    ``replace``: ``False`` refuses a ``path`` that exists (a link too) with a line saying
+    ``--force`` replaces it."""
     path = Path(path)
     if path.is_dir():
         raise IsADirectoryError(f"output file is a folder: {path}")
@@ -206,6 +208,9 @@ def check_output_file(path: Path) -> Path:
         shown = f"{path} (a link to {os.path.realpath(path)})" if path.is_symlink() else str(path)
         raise UserError(f"output {shown} is not a regular file (a device, pipe or socket): "
                         f"give the path of a file")
+    if not replace and os.path.lexists(path):
+        raise UserError(f"output {path} exists and phongvsphys cannot tell whether it wrote it: "
+                        f"give --force to replace it, or another path")
     for parent in Path(os.path.realpath(path)).parents:
         if parent.exists():
             if not parent.is_dir():

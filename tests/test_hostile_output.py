@@ -146,15 +146,14 @@ def test_item3_a_link_at_an_output_path_writes_its_target(tmp_path, capsys, priv
     link = tmp_path / f"link{suffix}"
     link.symlink_to(target)
     argv = single_file_commands(link)[command]
-    assert cli.main(argv + (["--force"] if "--force" in FORCE_COMMANDS.get(command, ()) else [])) == 0, \
-        capsys.readouterr().err
+    assert cli.main(argv + (["--force"] if command in FORCE_COMMANDS else [])) == 0, capsys.readouterr().err
     assert link.is_symlink() and Path(os.readlink(link)) == target
     assert target.read_bytes() != b"old" and target.stat().st_size > 0
     assert sorted(p.name for p in target.parent.iterdir()) == [target.name]
 
 
 #: Commands that refuse to replace an existing file without --force (item 6).
-FORCE_COMMANDS = {}
+FORCE_COMMANDS = ("render -o", "upgrade -o")
 
 
 # ---- 5: outputs keep the modes and groups the user gave them; new ones follow the umask ----
@@ -218,3 +217,26 @@ def test_item5_single_files_follow_the_umask_or_keep_their_mode(tmp_path, capsys
         assert numbers.stat().st_gid == gid
     output.write_text_atomic(tmp_path / "plain.txt", "x")
     assert stat.S_IMODE((tmp_path / "plain.txt").stat().st_mode) == 0o644
+
+
+# ---- 6: render -o / upgrade -o replace an existing file only with --force -----------------
+
+@pytest.mark.parametrize("command", FORCE_COMMANDS)
+@pytest.mark.parametrize("kind", ["file", "dangling link"])
+def test_item6_an_existing_file_is_replaced_only_with_force(tmp_path, capsys, command, kind):
+    path = tmp_path / ("mine.png" if command == "render -o" else "mine.xml")
+    if kind == "file":
+        path.write_text("the user's own file")
+    else:
+        path.symlink_to(tmp_path / "nowhere")
+    argv = single_file_commands(path)[command]
+    assert cli.main(argv) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert str(path) in line and "exists" in line and "--force" in line, line
+    if kind == "file":
+        assert path.read_text() == "the user's own file"
+    else:
+        assert path.is_symlink() and not path.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == [path.name]
+    assert cli.main(argv + ["--force"]) == 0, capsys.readouterr().err
+    assert path.exists() and path.read_bytes() != b"the user's own file"

@@ -38,12 +38,14 @@ def register(app: typer.Typer) -> None:
     def render(
         scene: Path = typer.Argument(..., help="Mitsuba XML scene."),
         step: str = typer.Option(..., "--step", help="Step of the chain (lecture .. physical)."),
-        output: Path = typer.Option(..., "--output", "-o", help="Output image, .exr (linear) or .png (sRGB)."),
+        output: Path = typer.Option(..., "--output", "-o",
+                                    help="Output image, .exr (linear) or .png (sRGB); a link: the file it points to."),
         size: Optional[int] = typer.Option(None, min=1, max=8192,
                                            help="Film long side in pixels, aspect kept (default: the scene's)."),
         spp: Optional[int] = typer.Option(None, min=1, max=65536, help="Samples per pixel (default: the scene's)."),
         seed: int = typer.Option(0, min=0, max=2**31 - 1, help="Sample seed."),
         variant: Optional[str] = typer.Option(None, help="Mitsuba variant (default: the best available)."),
+        force: bool = typer.Option(False, "--force", help="Replace the output file if it exists."),
     ):
         """Render one step of the error budget's chain exactly as the report does."""
         import phongvsphys
@@ -54,7 +56,7 @@ def register(app: typer.Typer) -> None:
             raise ValueError(f"unknown step {step!r}; steps: {', '.join(STEPS)}")
         if output.suffix.lower() not in FORMATS:
             raise ValueError(f"output {output} must end in {' or '.join(FORMATS)}")
-        check_output_file(output)  # before the work, not after
+        check_output_file(output, replace=force)  # before the work, not after
         phongvsphys.backend.set_tool_variant(variant)
         image = phongvsphys.render_step(str(scene), step, spp=spp, seed=seed, size=size)
         write_step_image(image, output)

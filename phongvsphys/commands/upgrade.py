@@ -19,13 +19,14 @@ from ..output import atomic_file, check_output_file
 
 
 def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = True, echo=print,
-                report=print) -> list[str]:
+                report=print, force: bool = True) -> list[str]:
     """Upgrade the scene file ``old`` into ``new``; return the list of changes.
 
     Parameters: ``old`` the Mitsuba 0.x scene; ``new`` the output file (not ``old``);
     ``variant`` Mitsuba variant (default: :func:`phongvsphys.set_variant`'s choice);
     ``check`` load the result with ``mi.load_file`` before it replaces ``new``; ``echo``
-    where the final line goes; ``report`` where each change goes (stderr in the CLI).
+    where the final line goes; ``report`` where each change goes (stderr in the CLI);
+    ``force`` replace ``new`` if it exists (``False``: refuse, as the CLI does without ``--force``).
     """
     import phongvsphys
 
@@ -34,6 +35,7 @@ def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = 
         raise UserError(f"upgrade: no such scene file: {old}")
     if new.exists() and new.resolve() == old.resolve():
         raise UserError(f"upgrade: the output {new} is the input; give another -o (the old scene is kept)")
+    check_output_file(new, replace=force)
     phongvsphys.set_variant(variant)
     import mitsuba as mi
 
@@ -67,9 +69,12 @@ def register(app: typer.Typer) -> None:
     @app.command()
     def upgrade(
         old: Path = typer.Argument(..., metavar="OLD.xml", help="A Mitsuba 0.5/0.6 scene."),
-        out: Path = typer.Option(..., "--out", "-o", metavar="NEW.xml", help="Where to write the Mitsuba 3 scene."),
+        out: Path = typer.Option(..., "--out", "-o", metavar="NEW.xml",
+                                 help="Where to write the Mitsuba 3 scene (a link: the file it points to)."),
         check: bool = typer.Option(True, "--check/--no-check", help="Load the result in Mitsuba before writing it."),
         variant: Optional[str] = typer.Option(None, "--variant", help="Mitsuba variant (default: best available)."),
+        force: bool = typer.Option(False, "--force", help="Replace NEW.xml if it exists."),
     ) -> None:
         """Make a Mitsuba 0.5/0.6 scene load in Mitsuba 3 with the phong plugin; list each change on stderr."""
-        run_upgrade(old, out, variant, check, echo=typer.echo, report=lambda line: typer.echo(line, err=True))
+        run_upgrade(old, out, variant, check, echo=typer.echo, report=lambda line: typer.echo(line, err=True),
+                    force=force)
