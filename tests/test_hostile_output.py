@@ -240,3 +240,20 @@ def test_item6_an_existing_file_is_replaced_only_with_force(tmp_path, capsys, co
     assert sorted(p.name for p in tmp_path.iterdir()) == [path.name]
     assert cli.main(argv + ["--force"]) == 0, capsys.readouterr().err
     assert path.exists() and path.read_bytes() != b"the user's own file"
+
+
+# ---- 35: `render -o x/.exr` says what is wrong with the name --------------------------------
+
+@pytest.mark.parametrize("name", [".exr", ".PNG"])
+def test_item35_an_image_name_with_nothing_before_its_extension_is_named_as_such(tmp_path, capsys, name):
+    path = tmp_path / "x" / name
+    assert cli.main([*RENDER, str(path)]) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert "no name before" in line and str(path) in line and "must end in" not in line, line
+    assert not (tmp_path / "x").exists()
+
+
+def test_item35_a_name_ending_in_the_extension_is_still_written(tmp_path, capsys):
+    path = tmp_path / "a.b.EXR"
+    assert cli.main([*RENDER, str(path)]) == 0, capsys.readouterr().err
+    assert path.stat().st_size > 0

@@ -11,6 +11,22 @@ import typer
 FORMATS = (".exr", ".png")
 
 
+def image_format(path: Path) -> str:
+    """The format of the image file ``path`` (a suffix of :data:`FORMATS`, lower case), or a
+    ``UserError`` saying why it has none: another ending, or nothing before it (``x/.exr`` is
+    a hidden file with no suffix to Python, most likely an empty name in a script)."""
+    from ..errors import UserError
+
+    name = Path(path).name.lower()
+    if name in FORMATS:
+        raise UserError(f"output {path} has no name before {Path(path).name!r}: give a file name, "
+                        f"e.g. {Path(path).with_name('image' + name)}")
+    suffix = Path(name).suffix
+    if suffix not in FORMATS:
+        raise UserError(f"output {path} must end in {' or '.join(FORMATS)}")
+    return suffix
+
+
 def write_step_image(image, path: Path) -> Path:
     """Write ``image`` ((H, W, 3) linear radiance) to ``path`` atomically: ``.exr`` linear
     (``mi.Bitmap``), ``.png`` sRGB (``mi.util.write_bitmap``), through a temporary file in
@@ -21,9 +37,7 @@ def write_step_image(image, path: Path) -> Path:
     from ..output import atomic_file, check_output_file
 
     path = check_output_file(path)
-    suffix = path.suffix.lower()
-    if suffix not in FORMATS:
-        raise ValueError(f"output {path} must end in {' or '.join(FORMATS)}")
+    suffix = image_format(path)
     image = np.ascontiguousarray(image, dtype=np.float32)
     with atomic_file(path, suffix) as tmp:
         if suffix == ".exr":
@@ -54,8 +68,7 @@ def register(app: typer.Typer) -> None:
 
         if step not in STEPS:
             raise ValueError(f"unknown step {step!r}; steps: {', '.join(STEPS)}")
-        if output.suffix.lower() not in FORMATS:
-            raise ValueError(f"output {output} must end in {' or '.join(FORMATS)}")
+        image_format(output)
         check_output_file(output, replace=force)  # before the work, not after
         phongvsphys.backend.set_tool_variant(variant)
         image = phongvsphys.render_step(str(scene), step, spp=spp, seed=seed, size=size)
