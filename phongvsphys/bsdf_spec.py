@@ -31,7 +31,7 @@ import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
-from .errors import UserError
+from .errors import UserError, not_a_file
 
 # Value kinds of the inline form.
 _FLOAT, _RGB, _BOOL = "float", "rgb", "bool"
@@ -210,8 +210,8 @@ def _substitute_defaults(xml_text: str, defaults: dict[str, str]) -> str:
 def parse_xml(spec: str) -> BSDFSpec:
     """Parse the XML form ``PATH[#ID]`` (see the module docstring); checks the file now."""
     path, _, wanted = spec.partition("#")
-    if not os.path.isfile(path):
-        raise UserError(f"BSDF spec {spec!r}: no such file {path!r}")
+    if not_a_file(path):
+        raise UserError(f"BSDF spec {spec!r}: {not_a_file(path)}")
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as exc:

@@ -46,3 +46,19 @@ class WriteError(OSError):
 
     def __str__(self) -> str:
         return self.strerror
+
+
+def not_a_file(path, what: str = "file") -> str | None:
+    """Why the input ``path`` cannot be read as a file, or ``None`` if it is a regular file (or
+    a link to one): ``"no such WHAT: PATH"``, ``"WHAT PATH is a folder, not a file"`` or
+    ``"WHAT PATH is not a regular file (a device, pipe or socket)"``. ``what`` names the
+    input (``"scene file"``). Checked before reading: a pipe would block, a device never end."""
+    import os
+
+    if os.path.isfile(path):
+        return None
+    if os.path.isdir(path):
+        return f"{what} {path} is a folder, not a file"
+    if os.path.exists(path):
+        return f"{what} {path} is not a regular file (a device, pipe or socket)"
+    return f"no such {what}: {path}"

@@ -257,3 +257,27 @@ def test_item35_a_name_ending_in_the_extension_is_still_written(tmp_path, capsys
     path = tmp_path / "a.b.EXR"
     assert cli.main([*RENDER, str(path)]) == 0, capsys.readouterr().err
     assert path.stat().st_size > 0
+
+
+# ---- 34: an input path that exists but is no regular file is named as such -----------------
+
+@pytest.mark.parametrize("kind, needle", [("folder", "is a folder"), ("device", "not a regular file"),
+                                          ("fifo", "not a regular file")])
+@pytest.mark.parametrize("command", ["upgrade", "fit TARGET", "fit --scene"])
+def test_item34_an_input_that_is_no_regular_file_is_named_as_such(tmp_path, capsys, private_cache, command, kind,
+                                                                  needle):
+    path = tmp_path / "scene.xml"
+    if kind == "folder":
+        path.mkdir()
+    elif kind == "fifo":
+        os.mkfifo(path)  # never opened: a reader would wait forever
+    else:
+        path.symlink_to("/dev/zero")  # a name ending in .xml: the BSDF argument is read as a path
+    good = write_scene(tmp_path / "good")
+    argv = {"upgrade": ["upgrade", str(path), "-o", str(tmp_path / "new.xml")],
+            "fit TARGET": ["fit", f"{path}#sphere_material", "--quick", "-q", "--json", str(tmp_path / "f.json")],
+            "fit --scene": ["fit", f"{good}#sphere_material", "--quick", "-q", "--scene", str(path),
+                            "-o", str(tmp_path / "new.xml")]}[command]
+    assert cli.main(argv) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert needle in line and str(path) in line and "no such" not in line.lower(), line

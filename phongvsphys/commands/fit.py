@@ -31,7 +31,7 @@ from typing import Optional
 
 import typer
 
-from ..errors import UserError
+from ..errors import UserError, not_a_file
 from ..output import check_output_file, check_output_folder, staged_folder, write_json_strict, write_text_atomic
 from ..progress import progress
 from .analyze import slug
@@ -451,8 +451,8 @@ def run_fit(target: str, lobe: str, settings, xml: Path | None, json_path: Path 
             raise UserError(f"fit: with --scene, give TARGET as SCENE.xml#ID (the BSDF to replace), got {target!r}")
         if len(lobes) != 1:
             raise UserError("fit: with --scene, fit one lobe (--lobe blinn or --lobe phong), not both")
-        if not Path(scene).is_file():
-            raise UserError(f"fit: no such scene file: {scene}")
+        if not_a_file(scene, "scene file"):
+            raise UserError(f"fit: {not_a_file(scene, 'scene file')}")
         if Path(out).resolve() == Path(scene).resolve():
             raise UserError(f"fit: -o {out} is the scene itself; give another file (the scene is kept)")
     phongvsphys.backend.set_tool_variant(variant)

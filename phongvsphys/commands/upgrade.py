@@ -14,7 +14,7 @@ from typing import Optional
 
 import typer
 
-from ..errors import UserError
+from ..errors import UserError, not_a_file
 from ..output import atomic_file, check_output_file
 
 
@@ -31,8 +31,8 @@ def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = 
     import phongvsphys
 
     old, new = Path(old), check_output_file(Path(new))
-    if not old.is_file():
-        raise UserError(f"upgrade: no such scene file: {old}")
+    if not_a_file(old, "scene file"):
+        raise UserError(f"upgrade: {not_a_file(old, 'scene file')}")
     if new.exists() and new.resolve() == old.resolve():
         raise UserError(f"upgrade: the output {new} is the input; give another -o (the old scene is kept)")
     check_output_file(new, replace=force)
