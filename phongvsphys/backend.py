@@ -73,9 +73,11 @@ def _home_exists() -> bool:
 def cache_dir(*parts: str) -> Path | None:
     """phongvsphys' cache folder ``$XDG_CACHE_HOME/phongvsphys/PARTS`` (default ``~/.cache``,
     only if the home folder exists: a run must never create a missing home); ``None``: keep
-    no cache. The libLLVM probe, the fits and the stand-ins' measured albedos live there."""
+    no cache. The libLLVM probe, the fits and the stand-ins' measured albedos live there.
+    A relative ``XDG_CACHE_HOME`` is ignored, as the XDG Base Directory specification says
+    (it would name another cache in every folder the tool is run from)."""
     base = os.environ.get("XDG_CACHE_HOME")
-    if not base:
+    if not base or not os.path.isabs(base):
         if not _home_exists():
             return None
         base = os.path.join(os.environ["HOME"], ".cache")

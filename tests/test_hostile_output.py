@@ -281,3 +281,19 @@ def test_item34_an_input_that_is_no_regular_file_is_named_as_such(tmp_path, caps
     assert cli.main(argv) == 2
     line = one_error_line(capsys.readouterr().err)
     assert needle in line and str(path) in line and "no such" not in line.lower(), line
+
+
+# ---- 37: a relative XDG_CACHE_HOME is ignored (the XDG Base Directory specification) -------
+
+@pytest.mark.parametrize("relative", ["cache", "./cache", "~/cache"])
+def test_item37_a_relative_xdg_cache_home_is_ignored(tmp_path, monkeypatch, relative):
+    from phongvsphys import backend
+
+    home = tmp_path / "home"
+    home.mkdir()
+    monkeypatch.setenv("HOME", str(home))
+    monkeypatch.setenv("XDG_CACHE_HOME", relative)
+    monkeypatch.chdir(tmp_path)
+    assert backend.cache_dir("fits") == home / ".cache" / "phongvsphys" / "fits"
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "absolute"))
+    assert backend.cache_dir("fits") == tmp_path / "absolute" / "phongvsphys" / "fits"
