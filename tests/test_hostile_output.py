@@ -297,3 +297,32 @@ def test_item37_a_relative_xdg_cache_home_is_ignored(tmp_path, monkeypatch, rela
     assert backend.cache_dir("fits") == home / ".cache" / "phongvsphys" / "fits"
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "absolute"))
     assert backend.cache_dir("fits") == tmp_path / "absolute" / "phongvsphys" / "fits"
+
+
+# ---- 7: a render that cannot fit in memory is refused up front, not a segfault -------------
+
+def run_limited(argv, address_space: int):
+    """The CLI in a child process whose address space is limited to ``address_space`` bytes."""
+    import resource
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_AS, (address_space, address_space))
+
+    return subprocess.run([sys.executable, "-m", "phongvsphys.cli", *map(str, argv)], capture_output=True,
+                          text=True, timeout=300, cwd=ROOT, preexec_fn=limit,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+
+
+def test_item7_a_render_larger_than_the_memory_is_refused_naming_a_size_that_fits(tmp_path):
+    image = tmp_path / "big.exr"
+    argv = ["render", ROOT / "scenes" / "lecture_point.xml", "--step", "lecture", "--spp", "2", "-o", image]
+    proc = run_limited([*argv, "--size", "4096"], 2 << 30)  # 2 GiB: 25 M rays need ~5 GB (it crashed, 139)
+    assert proc.returncode == 2, (proc.returncode, proc.stderr[-2000:])
+    line = one_error_line(proc.stderr)
+    assert "memory" in line and "4096x3072" in line and "GB" in line, line
+    fits = int(line.split("--size ")[1].split()[0])
+    assert 64 <= fits < 4096
+    assert not image.exists() and not list(tmp_path.iterdir())
+    proc = run_limited([*argv, "--size", str(fits)], 2 << 30)  # the size it names does fit
+    assert proc.returncode == 0, (proc.returncode, proc.stderr[-2000:])
+    assert image.stat().st_size > 0

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+import os
 from pathlib import Path
 from typing import Optional
 
@@ -9,6 +11,79 @@ import typer
 
 #: Output formats by file suffix.
 FORMATS = (".exr", ".png")
+
+
+#: Memory a render takes per primary ray, with a margin: the peak address space (VmPeak) of
+#: ``render --spp 2`` at 2048 px less that at 256 px, over the rays added. The hack's steps
+#: keep a G-buffer of every ray (218 B on lecture_point, 366 B on textured_phong, 183 B on
+#: cornell_box); Mitsuba's (phong_direct, indirect, physical) about 15 B.
+HACK_BYTES_PER_RAY, MITSUBA_BYTES_PER_RAY = 400, 32
+
+
+def _kib_field(path: str, key: str) -> int | None:
+    """The figure ``KEY: N kB`` of a ``/proc`` file in bytes, or ``None``."""
+    try:
+        with open(path, encoding="ascii") as f:
+            for line in f:
+                if line.startswith(key + ":"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def _cgroup_room() -> int | None:
+    """What the process's cgroup (v2) may still allocate: ``memory.max`` less ``memory.current``."""
+    try:
+        with open("/proc/self/cgroup", encoding="ascii") as f:
+            group = next(line.split(":", 2)[2].strip() for line in f if line.startswith("0::"))
+        folder = os.path.join("/sys/fs/cgroup", group.lstrip("/"))
+        with open(os.path.join(folder, "memory.max"), encoding="ascii") as f:
+            limit = f.read().strip()
+        with open(os.path.join(folder, "memory.current"), encoding="ascii") as f:
+            used = int(f.read().strip())
+    except (OSError, ValueError, StopIteration, IndexError):
+        return None
+    return None if limit == "max" else int(limit) - used
+
+
+def available_memory() -> int | None:
+    """Bytes this process can still allocate, or ``None`` if nothing says: the least of the
+    system's ``MemAvailable``, the address-space limit (``RLIMIT_AS``, e.g. ``ulimit -v``)
+    less what the process maps already, and its cgroup's room (:func:`_cgroup_room`)."""
+    figures = [_kib_field("/proc/meminfo", "MemAvailable"), _cgroup_room()]
+    try:
+        import resource
+
+        soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+        if soft != resource.RLIM_INFINITY:
+            figures.append(soft - (_kib_field("/proc/self/status", "VmSize") or 0))
+    except (ImportError, OSError, ValueError):
+        pass
+    figures = [f for f in figures if f is not None]
+    return max(0, min(figures)) if figures else None
+
+
+def check_memory(width: int, height: int, spp: int, step: str, available: int | None = None) -> None:
+    """Refuse (``UserError``, one line naming the figures and a ``--size`` that fits) a render
+    of ``width`` x ``height`` pixels at ``spp`` of ``step`` that needs more memory than
+    ``available`` (default :func:`available_memory`): running out inside drjit is a segfault."""
+    from ..error_budget import MITSUBA_STEPS
+    from ..errors import UserError
+
+    per_ray = MITSUBA_BYTES_PER_RAY if step in MITSUBA_STEPS else HACK_BYTES_PER_RAY
+    available = available_memory() if available is None else available
+    need = width * height * spp * per_ray
+    if available is None or need <= available:
+        return
+    long_side = max(width, height)
+    fit = math.isqrt(max(0, available // per_ray // spp) * long_side // max(1, min(width, height)))
+    while fit > 0 and (max(1, round(width * fit / long_side)) * max(1, round(height * fit / long_side)) * spp
+                       * per_ray > available):
+        fit -= 1
+    advice = f"give --size {fit} or less, or fewer --spp" if fit > 0 else "give fewer --spp"
+    raise UserError(f"render: {width}x{height} px at {spp} spp needs about {need / 1e9:.1f} GB of memory and "
+                    f"{available / 1e9:.1f} GB is available: {advice}")
 
 
 def image_format(path: Path) -> str:
@@ -71,6 +146,10 @@ def register(app: typer.Typer) -> None:
         image_format(output)
         check_output_file(output, replace=force)  # before the work, not after
         phongvsphys.backend.set_tool_variant(variant)
+        from ..scene_io import open_scene
+
+        film = open_scene(str(scene), size=size, spp=spp)
+        check_memory(film.width, film.height, film.spp, step)
         image = phongvsphys.render_step(str(scene), step, spp=spp, seed=seed, size=size)
         write_step_image(image, output)
         typer.echo(f"wrote {output} ({image.shape[1]}x{image.shape[0]}, step {step})", err=True)
