@@ -370,6 +370,8 @@ def _swap_in(staging: Path, out: Path, kind: str) -> None:
         _take_mode(staging, out, 0o777)  # last: the old folder's mode may forbid writing into it
         _exchange(staging, out)
     except BaseException:
+        with contextlib.suppress(OSError):  # writable again (it may have taken a read-only mode)
+            os.chmod(staging, 0o700)
         for name in carried:  # put the kept entries back where they were
             with contextlib.suppress(OSError):
                 os.rename(staging / name, out / name)
@@ -402,7 +404,7 @@ def staged_folder(out: Path, kind: str, sources=()):
                 with _locked([target.parent, target]):
                     check_output_folder(out, kind, sources)  # again: another run may have written meanwhile
                     _swap_in(staging, target, kind)
-            except OSError as exc:  # a full disk: say so (the old ``out`` is kept, as on any error)
+            except (OSError, RuntimeError) as exc:  # a full disk: say so (``out`` is kept, as on any error)
                 error = write_error(exc, out, full_only=True)
                 if error is None:
                     raise

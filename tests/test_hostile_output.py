@@ -102,6 +102,26 @@ def test_item2_full_disk_while_writing_the_page_keeps_the_old_report(tmp_path, m
     assert not leftovers(tmp_path)
 
 
+
+@pytest.mark.parametrize("fake", [_mitsuba_disk_full, _python_write_error(errno.ENOSPC)])
+def test_item2_any_staged_output_names_a_full_disk_and_keeps_the_old_folder(tmp_path, fake):
+    """The same for every command's folder (analyze, fit --all) and single file (render -o)."""
+    out = tmp_path / "out"
+    with output.staged_folder(out, "analyze") as staging:
+        (staging / "old.png").write_text("old")
+    before = snapshot(out)
+    with pytest.raises(OSError, match="the disk is full") as caught:
+        with output.staged_folder(out, "analyze") as staging:
+            fake(staging / "new.png")
+    assert str(out) in str(caught.value) and "kept" in str(caught.value)
+    assert snapshot(out) == before and not leftovers(tmp_path)
+    single = tmp_path / "single.exr"
+    single.write_text("old")
+    with pytest.raises(OSError, match="the disk is full"):
+        with output.atomic_file(single, ".exr") as tmp:
+            fake(tmp)
+    assert single.read_text() == "old" and sorted(p.name for p in tmp_path.iterdir()) == ["out", "single.exr"]
+
 # ---- 3: single-file outputs write regular files only; a link's target is written ---------
 
 LEGACY = ROOT / "tests" / "data" / "legacy_phong_0.5.xml"
