@@ -15,8 +15,8 @@ Every command writes through these helpers:
 A replaced folder or file keeps its mode and group (a folder its setgid bit); a new one gets
 what ``mkdir`` / ``open`` would give under the umask. A write error (a full disk) stops the
 run with one line (:func:`write_error`). A failed, interrupted (Ctrl-C, SIGTERM) or concurrent
-run therefore leaves whatever was there before exactly as it was; staging folders of runs that were killed outright (SIGKILL, a
-crash) name their process and are removed by the next run.
+run therefore leaves whatever was there before exactly as it was; staging folders of runs that
+were killed outright (SIGKILL, a crash) name their process and are removed by the next run.
 """
 
 from __future__ import annotations
