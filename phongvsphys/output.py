@@ -12,9 +12,11 @@ Every command writes through these helpers:
   and a rename; JSON is strict (no ``NaN`` / ``Infinity``, which ``JSON.parse`` rejects).
 * :func:`relative_link`: a link in a page that no URL scheme can hijack.
 
-A failed, interrupted (Ctrl-C, SIGTERM) or concurrent run therefore leaves whatever was there
-before exactly as it was; staging folders of runs that were killed outright (SIGKILL, a
-crash) name their process and are removed by the next run.
+A replaced folder or file keeps its mode and group (a folder its setgid bit); a new one gets
+what ``mkdir`` / ``open`` would give under the umask. A write error (a full disk) stops the
+run with one line (:func:`write_error`). A failed, interrupted (Ctrl-C, SIGTERM) or concurrent
+run therefore leaves whatever was there before exactly as it was; staging folders of runs that
+were killed outright (SIGKILL, a crash) name their process and are removed by the next run.
 """
 
 from __future__ import annotations
@@ -29,13 +31,14 @@ import re
 import shutil
 import signal
 import socket
+import stat
 import tempfile
 import threading
 import time
 from pathlib import Path
 from urllib.parse import quote
 
-from .errors import Terminated, UserError
+from .errors import Terminated, UserError, WriteError
 
 #: The file in an output folder that lists what phongvsphys wrote there.
 MANIFEST = ".phongvsphys-manifest.json"
@@ -51,6 +54,38 @@ NESTED_MARKERS = ("sweep.json",)
 # so that a later run can tell a dead run's leftovers from a live run's work.
 _HOST = re.sub(r"[^A-Za-z0-9.]", "", socket.gethostname())[:64] or "host"
 _TEMP_NAME = re.compile(r"^\.phongvsphys-(?:staging|old)-(\d+)@([A-Za-z0-9.]*)-[A-Za-z0-9_]+$")
+
+
+#: ``errno`` values that mean no more can be written at all: the disk (or the user's quota) is full.
+_FULL = frozenset(c for c in (errno.ENOSPC, getattr(errno, "EDQUOT", None)) if c is not None)
+# Mitsuba's FileStream says why a write failed in words (``strerror``), not as an ``errno``.
+_MITSUBA_WRITE = re.compile(r"\[FileStream\].*I/O error while attempting to write \d+ bytes: (.+?)\s*$", re.S)
+_ERRNO_OF = {os.strerror(code): code for code in errno.errorcode}
+
+
+def write_error(exc: BaseException, out, full_only: bool = False) -> WriteError | None:
+    """``exc`` as a :class:`~phongvsphys.errors.WriteError` naming ``out`` if it is a failed
+    write, else ``None``.
+
+    Parameters: ``exc``: what writing raised (an ``OSError``, or the ``RuntimeError`` of
+    Mitsuba's ``FileStream``); ``out``: the output (folder or file) that could not be
+    written, named in the message; ``full_only``: only a full disk or quota counts (where
+    ``exc`` may also come from reading).
+    """
+    if isinstance(exc, WriteError):
+        return exc
+    if isinstance(exc, OSError):
+        code, reason = exc.errno, exc.strerror or str(exc)
+    elif isinstance(exc, RuntimeError) and (match := _MITSUBA_WRITE.search(str(exc))):
+        reason = match.group(1)
+        code = _ERRNO_OF.get(reason)
+    else:
+        return None
+    if full_only and code not in _FULL:
+        return None
+    what = {errno.ENOSPC: "the disk is full"}.get(code, "the disk quota is exceeded" if code in _FULL else "")
+    kept = f"the previous {out} is kept as it was" if os.path.lexists(out) else "nothing was written"
+    return WriteError(code, f"cannot write {out}: {what + ' (' + reason + ')' if what else reason}; {kept}")
 
 
 def _same_or_inside(path: Path, folder: Path) -> bool:
@@ -160,12 +195,23 @@ def check_output_folder(out: Path, kind: str | None = None, sources=()) -> Path:
     return out
 
 
-def check_output_file(path: Path) -> Path:
-    """``path`` as a Path, or an error if it is a folder or its parent is a file (checked before any work)."""
+def check_output_file(path: Path, replace: bool = True) -> Path:
+    """``path`` as a Path, or an error if it is a folder, a device, pipe or socket (or a link
+    to one), or its parent is a file (checked before any work). A link to a regular file
+    (or to nothing yet) is accepted: :func:`atomic_file` writes the file it points to.
+    ``replace``: ``False`` refuses a ``path`` that exists (a link too) with a line saying
+    ``--force`` replaces it."""
     path = Path(path)
     if path.is_dir():
         raise IsADirectoryError(f"output file is a folder: {path}")
-    for parent in path.parents:
+    if path.exists() and not path.is_file():  # exists() and is_file() follow links
+        shown = f"{path} (a link to {os.path.realpath(path)})" if path.is_symlink() else str(path)
+        raise UserError(f"output {shown} is not a regular file (a device, pipe or socket): "
+                        f"give the path of a file")
+    if not replace and os.path.lexists(path):
+        raise UserError(f"output {path} exists and phongvsphys cannot tell whether it wrote it: "
+                        f"give --force to replace it, or another path")
+    for parent in Path(os.path.realpath(path)).parents:
         if parent.exists():
             if not parent.is_dir():
                 raise NotADirectoryError(f"cannot write {path}: {parent} is not a folder")
@@ -199,6 +245,49 @@ def remove_stale(folder: Path) -> list[str]:
                 shutil.rmtree(entry, ignore_errors=True)
                 removed.append(entry.name)
     return removed
+
+
+def _umask() -> int:
+    """The process's umask: from ``/proc/self/status`` where Linux says it (reading it so
+    changes nothing, which matters with threads), else set and set back."""
+    with contextlib.suppress(OSError, ValueError, IndexError):
+        with open("/proc/self/status", encoding="ascii") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _take_group(path: str | Path, like: Path) -> None:
+    """Give ``path`` the group of the existing ``like`` (and, for a folder, its setgid bit, so
+    that what is made inside gets that group too); nothing if ``like`` does not exist or
+    the group is not ours to give."""
+    try:
+        wanted, have = os.stat(like), os.stat(path)
+    except FileNotFoundError:
+        return
+    if have.st_gid != wanted.st_gid:
+        with contextlib.suppress(OSError):
+            os.chown(path, -1, wanted.st_gid)
+    if stat.S_ISDIR(have.st_mode) and wanted.st_mode & stat.S_ISGID:
+        with contextlib.suppress(OSError):
+            os.chmod(path, stat.S_IMODE(os.stat(path).st_mode) | stat.S_ISGID)
+
+
+def _take_mode(path: str | Path, like: Path, new_mode: int) -> None:
+    """Give ``path`` (a temporary file or staging folder about to replace ``like``) the mode
+    and group of the existing ``like``, or, if there is none, ``new_mode`` less the umask (and
+    the setgid bit that a folder inherited from its parent): what ``open`` / ``mkdir`` would
+    have made, not ``mkstemp``'s / ``mkdtemp``'s 0600 / 0700."""
+    try:
+        mode = stat.S_IMODE(os.stat(like).st_mode)
+    except FileNotFoundError:
+        mode = (new_mode & ~_umask()) | (os.stat(path).st_mode & stat.S_ISGID)
+    else:
+        _take_group(path, like)  # first: a change of group clears the setgid bit
+    os.chmod(path, mode)
 
 
 def _temp_folder(parent: Path, what: str) -> Path:
@@ -265,6 +354,7 @@ def _swap_in(staging: Path, out: Path, kind: str) -> None:
     manifest = {"tool": "phongvsphys", "kind": kind, "entries": entries, "pid": os.getpid(), "written": time.time()}
     (staging / MANIFEST).write_text(json.dumps(manifest, indent=1), encoding="utf-8")
     if not out.exists():
+        _take_mode(staging, out, 0o777)
         os.rename(staging, out)
         return
     keep = foreign_entries(out, kind) | (
@@ -277,8 +367,11 @@ def _swap_in(staging: Path, out: Path, kind: str) -> None:
         for name in sorted(keep):
             os.rename(out / name, staging / name)
             carried.append(name)
+        _take_mode(staging, out, 0o777)  # last: the old folder's mode may forbid writing into it
         _exchange(staging, out)
     except BaseException:
+        with contextlib.suppress(OSError):  # writable again (it may have taken a read-only mode)
+            os.chmod(staging, 0o700)
         for name in carried:  # put the kept entries back where they were
             with contextlib.suppress(OSError):
                 os.rename(staging / name, out / name)
@@ -305,10 +398,17 @@ def staged_folder(out: Path, kind: str, sources=()):
     staging = _temp_folder(target.parent, "staging")
     try:
         with terminate_as_interrupt():
-            yield staging
-            with _locked([target.parent, target]):
-                check_output_folder(out, kind, sources)  # again: another run may have written meanwhile
-                _swap_in(staging, target, kind)
+            try:
+                _take_group(staging, target)  # what is made inside gets the folder's group
+                yield staging
+                with _locked([target.parent, target]):
+                    check_output_folder(out, kind, sources)  # again: another run may have written meanwhile
+                    _swap_in(staging, target, kind)
+            except (OSError, RuntimeError) as exc:  # a full disk: say so (``out`` is kept, as on any error)
+                error = write_error(exc, out, full_only=True)
+                if error is None:
+                    raise
+                raise error from exc
     finally:
         shutil.rmtree(staging, ignore_errors=True)  # on success: the old folder, swapped out
         for folder in reversed(made):  # parents this call created for a run that failed
@@ -351,14 +451,27 @@ def terminate_as_interrupt():
 def atomic_file(path: Path, suffix: str = ".tmp"):
     """Yield a temporary file name beside ``path``; on success it is renamed to ``path``, on
     an exception removed, so ``path`` is the old file or the whole new one, never a part.
-    ``suffix``: the temporary name's ending (some writers choose the format by it)."""
+    ``suffix``: the temporary name's ending (some writers choose the format by it).
+
+    ``path`` must be a regular file or new (:func:`check_output_file`); a link is followed:
+    the file it points to is replaced (beside it), the link stays. The new file has the old
+    one's mode and group, or, if new, the mode ``open`` gives (0666 less the umask).
+    """
     path = check_output_file(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
+    target = Path(os.path.realpath(path)) if path.is_symlink() else path
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=target.parent)
     os.close(fd)
     try:
-        yield tmp
-        os.replace(tmp, path)
+        try:
+            yield tmp
+            _take_mode(tmp, target, 0o666)
+            os.replace(tmp, target)
+        except (OSError, RuntimeError) as exc:  # a full disk: say so (the old file is kept)
+            error = write_error(exc, path, full_only=True)
+            if error is None:
+                raise
+            raise error from exc
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)

@@ -10,42 +10,44 @@ it ``<include>``s are upgraded with it and inlined into ``NEW.xml`` (they are ne
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 from typing import Optional
 
 import typer
 
-from ..errors import UserError
-from ..output import check_output_file
+from ..errors import UserError, not_a_file
+from ..output import atomic_file, check_output_file
 from ..scene_io import is_utf8_name
 
 
 def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = True, echo=print,
-                report=print) -> list[str]:
+                report=print, force: bool = True) -> list[str]:
     """Upgrade the scene file ``old`` into ``new``; return the list of changes.
 
     Parameters: ``old`` the Mitsuba 0.x scene; ``new`` the output file (not ``old``);
     ``variant`` Mitsuba variant (default: :func:`phongvsphys.set_variant`'s choice);
     ``check`` load the result with ``mi.load_file`` before it replaces ``new``; ``echo``
-    where the final line goes; ``report`` where each change goes (stderr in the CLI).
+    where the final line goes; ``report`` where each change goes (stderr in the CLI);
+    ``force`` replace ``new`` if it exists (``False``: refuse, as the CLI does without ``--force``).
     """
     import phongvsphys
 
     old, new = Path(old), check_output_file(Path(new))
-    if not old.is_file():
-        raise UserError(f"upgrade: no such scene file: {old}")
+    if not_a_file(old, "scene file"):
+        raise UserError(f"upgrade: {not_a_file(old, 'scene file')}")
     if not is_utf8_name(new.resolve()):
         raise UserError(f"upgrade: the output {str(new)!r}: its name is not valid UTF-8, which Mitsuba cannot "
                         f"open; give another -o")
     if new.exists() and new.resolve() == old.resolve():
         raise UserError(f"upgrade: the output {new} is the input; give another -o (the old scene is kept)")
+    check_output_file(new, replace=force)
     phongvsphys.set_variant(variant)
     import mitsuba as mi
 
     from .. import scene_xml
 
-    rewrite = scene_xml.upgrade_scene(scene_xml.read_scene_text(old), str(old), old.parent, new.parent)
+    real_new = Path(os.path.realpath(new)) if new.is_symlink() else new  # a link: its file is written
+    rewrite = scene_xml.upgrade_scene(scene_xml.read_scene_text(old), str(old), old.parent, real_new.parent)
     # The old name as the header can hold it (one that is not UTF-8 with its bytes escaped).
     old_name = old.name.encode("utf-8", "backslashreplace").decode("utf-8")
     header = scene_xml.xml_comment(f"Upgraded from {old_name} to Mitsuba {scene_xml.SCENE_VERSION} by phongvsphys "
@@ -53,12 +55,10 @@ def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = 
                                    f"phongvsphys.set_variant() before mitsuba.load_file.")
     for line in rewrite.changes:
         report(f"upgrade: {line}")
-    new.parent.mkdir(parents=True, exist_ok=True)
     # Written beside its destination (so that relative file names in the scene resolve when it
-    # is checked) and renamed into place only once it loads.
-    fd, tmp = tempfile.mkstemp(prefix=f".{new.name}.", suffix=".xml", dir=new.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
+    # is checked) and renamed into place only once it loads (a link: beside the file it names).
+    with atomic_file(new, ".xml") as tmp:
+        with open(tmp, "w", encoding="utf-8") as f:
             f.write(header + "\n" + rewrite.text)
         if check:
             try:
@@ -66,10 +66,6 @@ def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = 
             except Exception as exc:  # Mitsuba's reason, one line
                 raise UserError(f"upgrade: the upgraded scene still does not load in Mitsuba 3: "
                                 f"{scene_xml.last_line(exc)}") from None
-        os.replace(tmp, new)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     echo(f"wrote {new} ({len(rewrite.changes)} changes)")
     return rewrite.changes
 
@@ -80,12 +76,15 @@ def register(app: typer.Typer) -> None:
     @app.command()
     def upgrade(
         old: Path = typer.Argument(..., metavar="OLD.xml", help="A Mitsuba 0.5/0.6 scene."),
-        out: Path = typer.Option(..., "--out", "-o", metavar="NEW.xml", help="Where to write the Mitsuba 3 scene."),
+        out: Path = typer.Option(..., "--out", "-o", metavar="NEW.xml",
+                                 help="Where to write the Mitsuba 3 scene (a link: the file it points to)."),
         check: bool = typer.Option(True, "--check/--no-check", help="Load the result in Mitsuba before writing it."),
         variant: Optional[str] = typer.Option(None, "--variant", help="Mitsuba variant (default: best available)."),
+        force: bool = typer.Option(False, "--force", help="Replace NEW.xml if it exists."),
     ) -> None:
         """Make a Mitsuba 0.5/0.6 scene load in Mitsuba 3 with the phong plugin; list each change on stderr.
 
         The files the scene <include>s are upgraded too and inlined: NEW.xml is one self-contained file, and the included files (like OLD.xml) are not changed.
         """
-        run_upgrade(old, out, variant, check, echo=typer.echo, report=lambda line: typer.echo(line, err=True))
+        run_upgrade(old, out, variant, check, echo=typer.echo, report=lambda line: typer.echo(line, err=True),
+                    force=force)
