@@ -13,7 +13,7 @@ import warnings
 import typer
 
 from .commands import COMMAND_MODULES
-from .errors import MAX_ERROR_CHARS, one_line  # noqa: F401  (MAX_ERROR_CHARS: re-exported)
+from .errors import MAX_ERROR_CHARS, interrupt_in, one_line  # noqa: F401  (MAX_ERROR_CHARS: re-exported)
 from .versions import version_line
 
 #: ``-h`` as well as ``--help``, on the app and (inherited through the context) every command.
@@ -54,22 +54,8 @@ for _module in COMMAND_MODULES:
 
 
 
-def _one_line(message: str) -> str:
-    """``message`` on one line (:func:`phongvsphys.errors.one_line`)."""
-    return one_line(message)
-
-
-def _interrupt_in(exc: BaseException) -> KeyboardInterrupt | None:
-    """The Ctrl-C / SIGTERM behind ``exc``, if any. An interrupt raised in Python code that
-    drjit or Mitsuba called (``mi.render`` runs inside ``dr.custom``) reaches us as a
-    ``RuntimeError`` whose ``__cause__`` (or ``__context__``) is the ``KeyboardInterrupt``."""
-    seen = set()
-    while exc is not None and id(exc) not in seen:
-        if isinstance(exc, KeyboardInterrupt):
-            return exc
-        seen.add(id(exc))
-        exc = exc.__cause__ or exc.__context__
-    return None
+_one_line = one_line  # earlier names of errors.one_line and errors.interrupt_in
+_interrupt_in = interrupt_in
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -92,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
 
     def one_line_warning(message, category, filename, lineno, file=None, line=None):
         # A user reads "phongvsphys: warning: ...", not a library's file, line and source line.
-        text = _one_line(str(message))
+        text = one_line(str(message))
         print(text if text.startswith("phongvsphys: ") and "warning" in text[:30]
               else f"phongvsphys: warning: {text.removeprefix('phongvsphys: ')}", file=sys.stderr)
 
@@ -101,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
             warnings.showwarning = one_line_warning
             status = app(args=argv, prog_name="phongvsphys", standalone_mode=False)
     except BaseException as exc:  # noqa: B036 - every path below either returns a status or re-raises
-        interrupt = _interrupt_in(exc) or (exc if isinstance(exc, Abort) else None)
+        interrupt = interrupt_in(exc) or (exc if isinstance(exc, Abort) else None)
         if interrupt is not None:
             return interrupted(isinstance(interrupt, Terminated))
         if isinstance(exc, Exit):
@@ -109,14 +95,14 @@ def main(argv: list[str] | None = None) -> int:
         if isinstance(exc, SystemExit):
             return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
         if isinstance(exc, TyperException):  # usage errors: bad option values, unknown commands
-            print(f"phongvsphys: error: {_one_line(exc.format_message())} (see 'phongvsphys --help')",
+            print(f"phongvsphys: error: {one_line(exc.format_message())} (see 'phongvsphys --help')",
                   file=sys.stderr)
             return int(getattr(exc, "exit_code", 2) or 2)
         if isinstance(exc, (ValueError, OSError)):
-            print(f"phongvsphys: error: {_one_line(str(exc))}", file=sys.stderr)
+            print(f"phongvsphys: error: {one_line(str(exc))}", file=sys.stderr)
             return 2
         if isinstance(exc, MemoryError):
-            detail = f" ({_one_line(str(exc))})" if str(exc) else ""
+            detail = f" ({one_line(str(exc))})" if str(exc) else ""
             print(f"phongvsphys: error: out of memory{detail}: try smaller inputs (--size, --spp, --pixels, or a sweep of fewer points)",
                   file=sys.stderr)
             return 2

@@ -21,6 +21,19 @@ def one_line(message: str) -> str:
     return message
 
 
+def interrupt_in(exc: BaseException) -> KeyboardInterrupt | None:
+    """The Ctrl-C / SIGTERM behind ``exc``, if any. An interrupt raised in Python code that
+    drjit or Mitsuba called (``mi.render`` runs inside ``dr.custom``) reaches us as a
+    ``RuntimeError`` whose ``__cause__`` (or ``__context__``) is the ``KeyboardInterrupt``."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
 class UserError(ValueError):
     """Bad input from the user (a file, a parameter, a BSDF spec): the message says what is wrong."""
 

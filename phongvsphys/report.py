@@ -384,10 +384,10 @@ def _scene_name(path: str, taken: set) -> str:
 
 
 def _one_line(exc: BaseException) -> str:
-    """``exc``'s message on one line (:func:`phongvsphys.cli._one_line`). Mitsuba flattens the
+    """``exc``'s message on one line (:func:`phongvsphys.errors.one_line`). Mitsuba flattens the
     traceback of an exception raised in a Python plugin onto the message's one line: keep its
     context and the final exception only (the part after the last ``File "...", line N, in X``)."""
-    from .cli import _one_line as one_line
+    from .errors import one_line
 
     message = str(exc) or type(exc).__name__
     head, traceback, tail = message.partition("Traceback (most recent call last):")
@@ -470,7 +470,7 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size
     from jinja2 import Environment, PackageLoader, select_autoescape
 
     from . import error_budget
-    from .cli import _interrupt_in
+    from .errors import interrupt_in
 
     if not scenes:
         raise ValueError("no scenes to render")
@@ -510,7 +510,7 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size
             except WriteError:
                 raise
             except (ValueError, OSError, RuntimeError) as exc:
-                if _interrupt_in(exc) is not None:
+                if interrupt_in(exc) is not None:
                     raise
                 error, shown = _one_line(exc), _printable(path)
                 error = error if shown in error else f"{shown}: {error}"  # say which scene, once

@@ -15,7 +15,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from ..mapping import PhongEquivalent
+from ..materials import PhongEquivalent
 
 #: Largest exponent the fits may reach (``log n`` is clipped to ``[0, log N_MAX]``).
 EXPONENT_MAX = 1e5
@@ -24,7 +24,7 @@ EXPONENT_MAX = 1e5
 @dataclass(frozen=True)
 class PhongParams(PhongEquivalent):
     """Fitted Phong parameters: the project's one Phong material type
-    (:class:`phongvsphys.mapping.PhongEquivalent`), with the values kept as they are.
+    (:class:`phongvsphys.materials.PhongEquivalent`), with the values kept as they are.
 
     A fit may prefer ``k_d + k_s > 1`` (see :attr:`conserves_energy`), so the plugin built
     from it does not rescale (``ensure_energy_conservation`` off by default), and the lobe

@@ -1,0 +1,94 @@
+"""The Phong material: the one type for ``k_d``, ``k_s``, ``n`` and the lobe.
+
+:class:`PhongEquivalent` is what the stand-ins, the fits (:class:`phongvsphys.fitting.PhongParams`
+is its subclass that keeps fitted values as they are) and the tables pass around; its energy
+rule is :func:`phongvsphys.model.energy_scale`, the ``phong`` plugin's own. It is a leaf of the
+package: it imports only :mod:`phongvsphys.model`. The material of a loaded BSDF is
+:func:`phongvsphys.mapping.phong_equivalent`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from . import model
+
+
+@dataclass(frozen=True)
+class PhongEquivalent:
+    """A Phong material: RGB ``diffuse`` (k_d) and ``specular`` (k_s), ``exponent`` n, ``lobe``.
+
+    ``normalized``: whether the lobe carries its energy normalisation (the ``phong`` plugin's
+    ``normalized``); ``ensure_energy_conservation``: whether the plugin scales ``k_d`` and
+    ``k_s`` by ``0.99 / max(k_d + k_s)`` when that maximum exceeds 1 (Mitsuba 0.6's rule).
+    ``diffuse`` and ``specular`` are the coefficients as written; :meth:`rendered` gives the
+    ones Mitsuba renders with.
+    """
+
+    diffuse: tuple[float, float, float]
+    specular: tuple[float, float, float]
+    exponent: float
+    lobe: str = "blinn"
+    normalized: bool = True
+    ensure_energy_conservation: bool = True
+
+    @property
+    def energy_scale(self) -> float:
+        """The factor the ``phong`` plugin applies to both reflectances: ``0.99/max(k_d+k_s)`` or 1."""
+        peak = float(np.max(np.asarray(self.diffuse) + np.asarray(self.specular)))
+        return model.energy_scale(peak, self.ensure_energy_conservation)
+
+    def rendered(self) -> "PhongEquivalent":
+        """The material with the plugin's energy rescale applied: the values Mitsuba renders with."""
+        scale = self.energy_scale
+        if scale == 1.0:
+            return self
+        return replace(self, diffuse=tuple(float(v) * scale for v in self.diffuse),
+                       specular=tuple(float(v) * scale for v in self.specular))
+
+    @property
+    def conserves_energy(self) -> bool:
+        """Whether ``k_d + k_s <= 1`` in every channel (the normalised lobes then conserve energy)."""
+        return bool(np.max(np.add(self.diffuse, self.specular)) <= 1.0 + model.ENERGY_TOLERANCE)
+
+    def as_dict(self) -> dict:
+        """As a Mitsuba ``phong`` BSDF dictionary (for ``mi.load_dict``)."""
+        return {"type": "phong", "lobe": self.lobe, "exponent": float(self.exponent),
+                "normalized": bool(self.normalized),
+                "ensure_energy_conservation": bool(self.ensure_energy_conservation),
+                "diffuse_reflectance": {"type": "rgb", "value": [float(v) for v in self.diffuse]},
+                "specular_reflectance": {"type": "rgb", "value": [float(v) for v in self.specular]}}
+
+    def summary(self) -> dict:
+        """The parameters, JSON-ready (for tables and ``report.json``)."""
+        return {"lobe": self.lobe, "diffuse": [float(v) for v in self.diffuse],
+                "specular": [float(v) for v in self.specular], "exponent": float(self.exponent),
+                "normalized": bool(self.normalized)}
+
+    def to_xml(self, bsdf_id: str = "", version: str | None = None) -> str:
+        """A Mitsuba XML ``<bsdf type="phong">`` element with these parameters.
+
+        Parameters: ``bsdf_id`` the element's ``id`` (none if empty); ``version`` a scene
+        format version such as ``"3.0.0"``: with it the element is a file of its own that
+        ``mi.load_file`` accepts (a root element must carry one), without it the element is
+        for pasting into a scene.
+        """
+        from xml.sax.saxutils import quoteattr
+
+        rgb = lambda v: ", ".join(f"{x:.6g}" for x in v)  # noqa: E731
+        attributes = f" id={quoteattr(bsdf_id)}" if bsdf_id else ""
+        attributes += f' version="{version}"' if version else ""
+        flag = lambda b: "true" if b else "false"  # noqa: E731
+        lines = [f'<bsdf type="phong"{attributes}>',
+                 f'    <string name="lobe" value="{self.lobe}"/>',
+                 f'    <float name="exponent" value="{self.exponent:.6g}"/>',
+                 f'    <rgb name="diffuse_reflectance" value="{rgb(self.diffuse)}"/>',
+                 f'    <rgb name="specular_reflectance" value="{rgb(self.specular)}"/>',
+                 f'    <boolean name="normalized" value="{flag(self.normalized)}"/>']
+        if not self.conserves_energy and not self.ensure_energy_conservation:
+            lines.append("    <!-- k_d + k_s > 1 in some channel: keep the values as they are -->")
+        lines.append(f'    <boolean name="ensure_energy_conservation" value="{flag(self.ensure_energy_conservation)}"/>')
+        lines.append("</bsdf>")
+        return "\n".join(lines) + "\n"

@@ -1,0 +1,103 @@
+"""The package's layering, read from its source (an AST walk of every import, function-level
+ones included): the data flow scenes -> renderers -> metrics -> budget -> report -> CLI has
+no way back.
+
+- no import cycles between the package's modules;
+- nothing but the CLI imports :mod:`phongvsphys.cli` or :mod:`phongvsphys.commands`;
+- :mod:`phongvsphys.model`, where the formulas live, and :mod:`phongvsphys.materials` import
+  nothing of the package but the model.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parents[1] / "phongvsphys"
+
+
+def _modules() -> dict[str, Path]:
+    modules = {}
+    for path in PACKAGE.rglob("*.py"):
+        parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+        modules[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
+    return modules
+
+
+def import_graph() -> dict[str, set[str]]:
+    """Module -> the package's modules it imports (a name imported from a package counts as
+    the submodule of that name where there is one, else as the package)."""
+    modules = _modules()
+
+    def known(name: str) -> str:
+        while name and name not in modules:
+            name = name.rpartition(".")[0]
+        return name
+
+    graph = {}
+    for name, path in modules.items():
+        here = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
+        targets = set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom):
+                base = ".".join(here[:len(here) - node.level + 1] + ([node.module] if node.module else [])) \
+                    if node.level else (node.module or "")
+                if base.split(".")[0] == PACKAGE.name:
+                    targets |= {known(f"{base}.{alias.name}") for alias in node.names}
+            elif isinstance(node, ast.Import):
+                targets |= {known(alias.name) for alias in node.names if alias.name.split(".")[0] == PACKAGE.name}
+        graph[name] = {t for t in targets if t and t != name}
+    return graph
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan 1972)."""
+    index, low, stack, on_stack, found = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return found
+
+
+def test_the_checker_finds_a_cycle():
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    assert _cycles({"a": {"b"}, "b": set()}) == []
+
+
+def test_no_import_cycles():
+    assert _cycles(import_graph()) == []
+
+
+def test_only_the_cli_imports_the_cli():
+    cli = ("phongvsphys.cli", "phongvsphys.commands")
+    offenders = {module: sorted(t for t in targets if t.startswith(cli))
+                 for module, targets in import_graph().items() if not module.startswith(cli)}
+    assert {m: t for m, t in offenders.items() if t} == {}
+
+
+def test_the_model_and_the_material_type_are_leaves():
+    graph = import_graph()
+    assert graph["phongvsphys.model"] == set()
+    assert graph["phongvsphys.materials"] <= {"phongvsphys.model"}
