@@ -27,7 +27,7 @@ def __getattr__(name):
     ``Factors``, ``Material`` and the light types import drjit/mitsuba only when first used,
     so that importing the package stays cheap and safe."""
     if name == "shade":
-        from .evaluator import shade
+        from .render.evaluator import shade
         return shade
     if name == "render_hack":
         from .hack import render_hack
@@ -36,7 +36,7 @@ def __getattr__(name):
         from . import error_budget
         return getattr(error_budget, name)
     if name == "Factors":
-        from .evaluator import Factors
+        from .render.factors import Factors
         return Factors
     if name in _LIGHT_NAMES:
         from . import lights

@@ -130,7 +130,7 @@ def run_benchmark(pixels: int = 1_000_000, lights: int = 8, repeats: int = 5, nu
     import drjit as dr
     import mitsuba as mi
 
-    from .evaluator import shade
+    from .render.evaluator import shade
 
     position_np, normal_np, eye, material, light_list = make_inputs(pixels, lights, seed)
     backend = dr.backend_v(mi.Float)

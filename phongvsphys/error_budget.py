@@ -52,7 +52,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import metrics
-from .evaluator import Factors
+from .render.factors import Factors
 
 #: Step name -> what it changes, in chain order.
 STEPS = {

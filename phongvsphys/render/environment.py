@@ -1,0 +1,108 @@
+"""The environment's light at shading points, reflected by the physical ``phong`` BRDF: its
+unoccluded closed form (a tabulated directional albedo) and its occluded Monte Carlo
+estimate, with the BSDF's own sampling and, for a map that can sample itself, the map's,
+combined by multiple importance sampling (Veach & Guibas 1995).
+"""
+
+from __future__ import annotations
+
+import drjit as dr
+import mitsuba as mi
+
+from .. import model
+from .shading import _Incidence, _visible
+
+
+#: Samples of the N.V axis of the tabulated specular albedo (physical ambient term).
+ALBEDO_TABLE_SIZE = 129
+
+
+def unoccluded_environment(mat, surface, radiance):
+    """``I_a int f (N.L) dL = I_a s (k_d + k_s a(N.V))`` over the hemisphere (``s`` the energy scale).
+
+    ``a`` is the normalised lobe's directional albedo (:meth:`model.SpecularLobe.albedo`),
+    tabulated at ``ALBEDO_TABLE_SIZE`` values of N.V in [0, 1] and interpolated linearly
+    (the table costs 129 x 64^2 lanes; a per-point quadrature would cost N x 64^2). Zero
+    where N.V <= 0 (the BSDF is one-sided).
+    """
+    nodes = dr.linspace(mi.Float, 0.0, 1.0, ALBEDO_TABLE_SIZE)
+    table = model.lobe(mat.lobe).albedo(nodes, mat.shininess, normalized=True)
+    dr.eval(table)
+    n_dot_v = dr.dot(surface.normal, surface.view)
+    position = dr.clip(n_dot_v, 0.0, 1.0) * (ALBEDO_TABLE_SIZE - 1)
+    index = mi.UInt32(dr.minimum(dr.floor(position), ALBEDO_TABLE_SIZE - 2))
+    frac = position - mi.Float(index)
+    albedo = dr.lerp(dr.gather(mi.Float, table, index), dr.gather(mi.Float, table, index + 1), frac)
+    response = radiance * mat.energy_scale * (mat.diffuse + mat.specular * albedo)
+    return dr.select(n_dot_v > 0.0, response, 0.0)
+
+
+def occluded_environment(mat, surface, radiance, context):
+    """Monte Carlo ``int f (N.L) L_env(L) V(L) dL`` and the visible fraction ``(1/pi) int V (N.L) dL``.
+
+    ``f`` is the physical BRDF (as in :meth:`_unoccluded_environment`). ``env_samples``
+    directions per point from the ``phong`` BSDF's own mixture: the lobe with probability
+    ``w_s`` (luminance of k_s over k_d + k_s), else a cosine-weighted hemisphere;
+    estimator ``f (N.L) L V / pdf`` (pdf of the mixture). ``L_env`` is the scene's
+    environment or the constant ``I_a``; an environment that can sample itself
+    (``radiance``, ``sample``, ``pdf``: :class:`phongvsphys.hack.EnvironmentMap`) adds as many
+    directions from its own sampling, combined by multiple importance sampling.
+    """
+    samples = context.env_samples
+    count = surface.count
+    pair = dr.arange(mi.UInt32, count * samples)
+    point_index = pair // dr.opaque(mi.UInt32, samples)
+    p = dr.gather(mi.Point3f, surface.position, point_index)
+    n = dr.gather(mi.Vector3f, surface.normal, point_index)
+    geometric_n = dr.gather(mi.Vector3f, surface.geometric_normal, point_index)
+    v = dr.gather(mi.Vector3f, surface.view, point_index)
+    ids = dr.gather(mi.UInt32, context.point_ids(count), point_index) * samples + \
+        (pair - point_index * dr.opaque(mi.UInt32, samples))
+    rng_choice = context.random_1d(ids, stream=context.next_stream())
+    sample = context.random_2d(ids, stream=context.next_stream())
+
+    mat = mat.at(point_index)
+    # The phong BSDF's own mixture and density, in the local frame (N = +z).
+    mixture = model.PhongMixture(mat.lobe, mat.specular_weight)
+    frame = mi.Frame3f(n)
+    local_view = frame.to_local(v)
+    local_light, _ = mixture.sample(rng_choice, sample, local_view, mat.shininess)
+
+    def bsdf_pdf(local):
+        return mixture.pdf(local, local_view, mat.shininess)
+
+    cos_light = mi.Frame3f.cos_theta(local_light)
+    cos_pdf = mi.warp.square_to_cosine_hemisphere_pdf(local_light)
+    pdf = bsdf_pdf(local_light)
+    valid = (cos_light > 0.0) & (pdf > 0.0)
+    to_light = frame.to_world(local_light)
+    unbounded = dr.full(mi.Float, dr.inf, dr.width(p))  # the environment is at infinity
+    visible = _visible(context.visibility, p, _Incidence(to_light, unbounded, False), geometric_n)
+    inv_pdf = dr.select(valid & visible, dr.rcp(dr.select(valid, pdf, 1.0)), 0.0)
+
+    def brdf_cos(local):  # the physical BRDF (normalised lobe, energy scale), times N.L
+        return mixture.eval(mat.diffuse, mat.specular, local, local_view, mat.shininess) * mat.energy_scale
+
+    environment = context.environment
+    if environment is None:
+        estimate = brdf_cos(local_light) * radiance * inv_pdf
+    elif not hasattr(environment, "sample"):
+        estimate = brdf_cos(local_light) * environment(to_light) * inv_pdf
+    else:
+        # A map with a sharp peak (a sun) is found by sampling the map itself: as many
+        # directions again from the environment's own importance sampling, both sets
+        # weighted by the balance heuristic (Veach & Guibas 1995).
+        env_pdf_of_bsdf = environment.pdf(p, to_light)
+        weight_bsdf = dr.select(valid, pdf / (pdf + env_pdf_of_bsdf), 0.0)
+        estimate = brdf_cos(local_light) * environment.radiance(to_light) * inv_pdf * weight_bsdf
+        env_dir, env_radiance, env_pdf = environment.sample(p, context.random_2d(ids, stream=context.next_stream()))
+        env_local = frame.to_local(env_dir)
+        env_valid = (mi.Frame3f.cos_theta(env_local) > 0.0) & (env_pdf > 0.0)
+        env_visible = env_valid & _visible(context.visibility, p, _Incidence(env_dir, unbounded, False), geometric_n)
+        pdf_b = bsdf_pdf(env_local)
+        env_term = brdf_cos(env_local) * env_radiance * dr.select(env_visible, dr.rcp(dr.select(env_valid, env_pdf + pdf_b, 1.0)), 0.0)
+        estimate = estimate + env_term  # f L V w_e / p_e with w_e = p_e / (p_e + p_b)
+    per_point = mi.Color3f([dr.block_sum(estimate[c], samples) for c in range(3)]) / samples
+    visible_fraction = dr.block_sum(cos_pdf * inv_pdf, samples) / samples
+    one_sided = dr.dot(surface.normal, surface.view) > 0.0
+    return dr.select(one_sided, per_point, 0.0), visible_fraction

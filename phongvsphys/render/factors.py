@@ -1,0 +1,133 @@
+"""The factors between the lecture's equation and Mitsuba's direct illumination, one cause
+each (:class:`Factors`), and how a kernel switches them: in Python, or per point inside the
+kernel (:class:`FactorLanes`), so that all combinations of the error budget's Shapley values
+share one compiled kernel.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+import drjit as dr
+import mitsuba as mi
+
+
+@dataclass(frozen=True)
+class Factors:
+    """Which physical corrections of the lecture's equation are switched on; one cause each.
+
+    With every field ``False`` this is the lecture's equation as written (the ``"lecture"``
+    convention); with every field ``True`` it is what Mitsuba's direct illumination computes
+    for the ``phong`` BSDF (the ``"physical"`` convention). Each field changes one thing:
+
+    - ``radiometric``: Lambert's ``1/pi`` in the diffuse term, one colour per light (no separate
+      specular colour), and radiometric light units: an area light (which the lecture treats
+      as a point of intensity ``I = L_e``) becomes an emitter of intensity ``L_e A cos(theta_e)``.
+    - ``inverse_square``: ``1/d^2`` instead of ``f_att = 1/(c1 + c2 d + c3 d^2)`` (area lights:
+      instead of no attenuation).
+    - ``normalised_lobe``: the energy-normalised lobe (:func:`model.specular_brdf`) times
+      ``N.L``, the BRDF one-sided (zero where ``N.V <= 0``), and the ``phong`` BSDF's energy
+      rescale (``Material.energy_scale``).
+    - ``shadows``: the visibility of each light (and of each point of an area light).
+    - ``environment``: the ambient term ``k_a I_a`` replaced by the unoccluded reflection of a
+      constant environment of radiance ``I_a`` by the physical BRDF: ``I_a int f (N.L) dL``.
+    - ``occlusion``: that integral (or, without ``environment``, the ambient term) with the
+      environment's visibility: Monte Carlo with the BRDF's own sampling; for an environment
+      map also its directional variation (the unoccluded term uses its mean).
+    - ``light_shapes``: an area light sampled over its surface instead of a point at its
+      centre; a spot light's own falloff (Mitsuba's linear ramp) instead of the lecture's
+      (OpenGL) ``cos^e`` (:attr:`~phongvsphys.lights.SpotLight.lecture_exponent`).
+
+    ``traced=True`` switches the factors inside the compiled kernel (as opaque values), so
+    that every combination of factors reuses one kernel: the error budget's Shapley values
+    render all ``2^7`` combinations. ``False`` (default) decides them in Python, so unused
+    terms cost nothing.
+    """
+
+    radiometric: bool = False
+    inverse_square: bool = False
+    normalised_lobe: bool = False
+    shadows: bool = False
+    environment: bool = False
+    occlusion: bool = False
+    light_shapes: bool = False
+    traced: bool = field(default=False, compare=False)
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        """The factor names, in the error budget's chain order."""
+        return tuple(f.name for f in fields(cls) if f.name != "traced")
+
+    @classmethod
+    def from_names(cls, names, traced: bool = False) -> "Factors":
+        """The factors named in ``names`` on, the others off (a ``ValueError`` names unknown ones)."""
+        names = tuple(names)
+        unknown = [n for n in names if n not in cls.names()]
+        if unknown:
+            raise ValueError(f"unknown factor(s) {unknown}; known: {', '.join(cls.names())}")
+        return cls(**{n: (n in names) for n in cls.names()}, traced=traced)
+
+    @classmethod
+    def all(cls, traced: bool = False) -> "Factors":
+        """Every factor on: Mitsuba's direct illumination."""
+        return cls.from_names(cls.names(), traced)
+
+    def on(self) -> tuple[str, ...]:
+        """The names of the factors that are on."""
+        return tuple(n for n in self.names() if getattr(self, n))
+
+
+class FactorLanes:
+    """Many combinations of factors in one :func:`shade` call: one flag per point and factor.
+
+    ``flags``: factor name -> ``mi.Bool`` of the points' width (True where that point's
+    combination has the factor on); ``point_ids``: ``mi.UInt32``, the index that seeds each
+    point's random numbers, so that copies of one point in different combinations draw the
+    same samples (common random numbers). Used by
+    :meth:`phongvsphys.hack.HackRenderer.render_combinations`.
+    """
+
+    def __init__(self, flags: dict, point_ids):
+        self.flags, self.point_ids = flags, point_ids
+
+
+class _Switches:
+    """Selects between a factor's two versions of a term: in Python, or in the kernel."""
+
+    def __init__(self, factors: Factors, lanes: FactorLanes | None = None):
+        self.factors = factors
+        self.lanes = lanes
+        if lanes is not None:
+            self.flags = lanes.flags
+        elif factors.traced:
+            self.flags = {n: dr.opaque(mi.Float, 1.0 if getattr(factors, n) else 0.0) > 0.5
+                          for n in factors.names()}
+
+    @property
+    def in_kernel(self) -> bool:
+        return self.factors.traced or self.lanes is not None
+
+    def at(self, point_index):
+        """The switches of the points ``point_index`` (for arrays of (point, sample) pairs)."""
+        if self.lanes is None:
+            return self
+        view = _Switches(self.factors)
+        view.lanes = self.lanes
+        view.flags = {n: dr.gather(mi.Bool, f, point_index) for n, f in self.flags.items()}
+        return view
+
+    def pick(self, name: str, on, off):
+        """``on`` where factor ``name`` is on, else ``off``."""
+        if self.in_kernel:
+            return dr.select(self.flags[name], on, off)
+        return on if getattr(self.factors, name) else off
+
+    def needed(self, name: str) -> bool:
+        """Whether the ``on`` version of factor ``name`` must be computed at all."""
+        return self.in_kernel or getattr(self.factors, name)
+
+
+PRESETS = {"lecture": Factors(), "physical": Factors.all()}
+
+
+CONVENTIONS = ("lecture", "opengl", "physical")
