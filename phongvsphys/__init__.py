@@ -30,7 +30,7 @@ def __getattr__(name):
         from .render.evaluator import shade
         return shade
     if name == "render_hack":
-        from .hack import render_hack
+        from .render.lecture import render_hack
         return render_hack
     if name in ("budget", "render_step", "Budget"):
         from . import error_budget

@@ -425,7 +425,7 @@ def _prepare(scene, width, height, spp, seed, size, stand_ins) -> _Prepared:
     if environment is not None and environment.class_name() != "ConstantBackgroundEmitter":
         notes.append(f"environment '{environment.id() or environment.class_name()}': the lecture's ambient term "
                      f"uses its mean radiance; the occlusion step samples the map itself")
-    from .hack import textured_area_lights
+    from .render.scene_inputs import textured_area_lights
     for name in textured_area_lights(phong_scene):
         notes.append(f"area light '{name}' has a textured radiance: the hack uses its mean over the surface")
     lecture = lecture_constants(source)
@@ -446,7 +446,7 @@ def render_step(scene, step: str, width: int | None = None, height: int | None =
     """One step of the chain (a name of :data:`STEPS`) as an (H, W, 3) float32 image, rendered
     exactly as :func:`budget` renders it (same parameters)."""
     from .backend import require_tool_variant
-    from .hack import HackRenderer
+    from .render.lecture import LectureRenderer
 
     require_tool_variant("render_step()")
     if step not in STEPS:
@@ -456,7 +456,7 @@ def render_step(scene, step: str, width: int | None = None, height: int | None =
         side, integrator = MITSUBA_STEPS[step]
         target = prepared.phong_scene if side == "phong" else prepared.physical_scene
         return _mitsuba_render(target, integrator, prepared.source.spp, int(seed))
-    renderer = HackRenderer(prepared.phong_scene, spp=prepared.source.spp, seed=int(seed), area_samples=area_samples,
+    renderer = LectureRenderer(prepared.phong_scene, spp=prepared.source.spp, seed=int(seed), area_samples=area_samples,
                             env_samples=env_samples, **prepared.lecture)
     return renderer.render_combinations([HACK_STEPS[1:HACK_STEPS.index(step) + 1]])[0]
 
@@ -481,7 +481,7 @@ def budget(scene, width: int | None = None, height: int | None = None, spp: int 
     line per step.
     """
     from .backend import require_tool_variant
-    from .hack import HackRenderer
+    from .render.lecture import LectureRenderer
 
     require_tool_variant("budget()")
     say = progress or (lambda line: None)
@@ -495,7 +495,7 @@ def budget(scene, width: int | None = None, height: int | None = None, spp: int 
     steps = []
     t0 = time.perf_counter()
     lecture = prepared.lecture
-    renderer = HackRenderer(phong_scene, spp=source.spp, seed=int(seed), area_samples=area_samples,
+    renderer = LectureRenderer(phong_scene, spp=source.spp, seed=int(seed), area_samples=area_samples,
                             env_samples=env_samples, **lecture)
     timings["gbuffer"] = time.perf_counter() - t0
     masks = _masks(renderer)
@@ -525,7 +525,7 @@ def budget(scene, width: int | None = None, height: int | None = None, spp: int 
     noise_floor = metrics.masked_figures(steps[-1].image, physical_reseeded, masks.objects, exposure_match=False)
     direct, full_hack = steps[len(HACK_STEPS)].image, steps[len(HACK_STEPS) - 1].image
     if validation_spp > source.spp:  # the validation's own renders, with enough samples to test
-        check = HackRenderer(phong_scene, spp=int(validation_spp), seed=int(seed), area_samples=area_samples,
+        check = LectureRenderer(phong_scene, spp=int(validation_spp), seed=int(seed), area_samples=area_samples,
                              env_samples=env_samples, **lecture)
         full_hack = check.render_combinations([HACK_STEPS[1:]])[0]
         direct = _mitsuba_render(phong_scene, {"type": "direct"}, int(validation_spp), int(seed))
@@ -545,7 +545,7 @@ def budget(scene, width: int | None = None, height: int | None = None, spp: int 
     timings["metrics"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    shapley_renderer = renderer if shapley_spp in (None, source.spp) else HackRenderer(
+    shapley_renderer = renderer if shapley_spp in (None, source.spp) else LectureRenderer(
         phong_scene, spp=int(shapley_spp), seed=int(seed), area_samples=area_samples, env_samples=env_samples,
         **lecture)
     shapley_masks = masks if shapley_renderer is renderer else _masks(shapley_renderer)

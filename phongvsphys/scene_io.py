@@ -413,3 +413,25 @@ def node_index(source: SceneSource, node_id: str) -> int | None:
     """The index of the node with id ``node_id`` in ``source``'s file, or ``None``."""
     _, _, state = source.parse()
     return state.id_to_index.get(node_id)
+
+
+
+def load_scene(scene, **parameters):
+    """A loaded ``mi.Scene`` from a path to a Mitsuba XML file, or ``scene`` itself if loaded.
+
+    Parameter ``scene``: a ``str`` / ``os.PathLike`` path or an ``mi.Scene``. ``parameters``:
+    ``width`` / ``height`` / ``spp`` for the film and sampler, and values for the file's
+    ``<default name=... />`` entries (e.g. ``ambient=0``), paths only. A file is parsed by
+    :func:`open_scene` (its pixel filter made a box).
+    Raises ``FileNotFoundError`` naming a missing file and ``ValueError`` for anything else.
+    """
+    import mitsuba as mi
+    if isinstance(scene, mi.Scene):
+        if parameters:
+            raise ValueError(f"scene parameters {sorted(parameters)} apply to a scene file, not a loaded mi.Scene")
+        return scene
+    if isinstance(scene, (str, os.PathLike)):
+        # Parsed as every renderer of the project parses it: box filter, shapes not merged.
+        size = {k: parameters.pop(k) for k in ("width", "height", "spp") if k in parameters}
+        return open_scene(scene, **size, **parameters).load()
+    raise ValueError(f"scene must be a path to a Mitsuba XML file or a loaded mi.Scene, got {scene!r}")

@@ -106,3 +106,49 @@ def occluded_environment(mat, surface, radiance, context):
     visible_fraction = dr.block_sum(cos_pdf * inv_pdf, samples) / samples
     one_sided = dr.dot(surface.normal, surface.view) > 0.0
     return dr.select(one_sided, per_point, 0.0), visible_fraction
+
+
+
+class EnvironmentMap:
+    """A Mitsuba environment emitter (``envmap``, ``sunsky``) as the evaluator's occlusion
+    step uses it: the radiance arriving from given directions, and Mitsuba's own importance
+    sampling of it (``sample_direction`` / ``pdf_direction``), so that a small bright sun is
+    found. Parameter ``emitter``: the scene's environment."""
+
+    def __init__(self, emitter):
+        self.emitter = emitter
+
+    def radiance(self, to_light):
+        """The radiance arriving along ``-to_light`` (from the direction ``to_light``)."""
+        import drjit as dr
+        import mitsuba as mi
+
+        si = dr.zeros(mi.SurfaceInteraction3f, dr.width(to_light))
+        si.wi = -to_light  # Mitsuba evaluates an environment at -(direction of travel)
+        return mi.Color3f(self.emitter.eval(si))
+
+    __call__ = radiance
+
+    def _interaction(self, points):
+        import drjit as dr
+        import mitsuba as mi
+
+        it = dr.zeros(mi.Interaction3f, dr.width(points))
+        it.p = mi.Point3f(points)
+        return it
+
+    def sample(self, points, sample2):
+        """Directions from the emitter's own sampling: ``(to_light, radiance, pdf)``."""
+        import mitsuba as mi
+
+        ds, weight = self.emitter.sample_direction(self._interaction(points), mi.Point2f(sample2))
+        return mi.Vector3f(ds.d), mi.Color3f(weight) * ds.pdf, mi.Float(ds.pdf)
+
+    def pdf(self, points, to_light):
+        """The density (solid angle) with which :meth:`sample` draws ``to_light``."""
+        import drjit as dr
+        import mitsuba as mi
+
+        ds = dr.zeros(mi.DirectionSample3f, dr.width(to_light))
+        ds.d = mi.Vector3f(to_light)
+        return mi.Float(self.emitter.pdf_direction(self._interaction(points), ds))

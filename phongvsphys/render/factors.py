@@ -84,7 +84,7 @@ class FactorLanes:
     combination has the factor on); ``point_ids``: ``mi.UInt32``, the index that seeds each
     point's random numbers, so that copies of one point in different combinations draw the
     same samples (common random numbers). Used by
-    :meth:`phongvsphys.hack.HackRenderer.render_combinations`.
+    :meth:`phongvsphys.render.lecture.LectureRenderer.render_combinations`.
     """
 
     def __init__(self, flags: dict, point_ids):

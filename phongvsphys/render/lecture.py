@@ -1,0 +1,227 @@
+"""The lecture's lighting model ("the hack") rendered on a Mitsuba scene: :func:`render_hack`
+and :class:`LectureRenderer`.
+
+A scene is taken apart into what the lecture's model needs (:mod:`.gbuffer`: the primary rays
+and shadow rays; :mod:`.scene_inputs`: its lights and materials) and shaded by
+:func:`phongvsphys.render.evaluator.shade`. Directly seen emitters are added in every
+convention: the lecture's equation is for reflected light only.
+
+With every factor on (``convention="physical"`` and ``shadows=True``) the result is what
+Mitsuba's ``direct`` integrator converges to for ``phong`` surfaces; ``tests/test_hack.py``
+checks it per light type against Mitsuba on the very same primary rays, and
+``tests/test_budget.py`` on every shipped scene with the Monte Carlo factors on.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..scene_io import load_scene
+from .factors import CONVENTIONS  # the conventions render_hack accepts: shade's
+from .gbuffer import _check_count, _check_seed, gbuffer, make_visibility
+from .scene_inputs import _environment_light, _is_black, lights_from_scene, materials_from_scene
+
+__all__ = ["render_hack", "LectureRenderer", "HackRenderer", "CONVENTIONS"]
+
+
+class LectureRenderer:
+    """The lecture's hack on one loaded scene, set up once and rendered many ways.
+
+    The scene's lights, materials, G-buffer (``spp`` primary rays per pixel with the seed
+    ``seed``, exactly Mitsuba's) and shadow-ray callable are made once; :meth:`render` then
+    shades them with any convention or :class:`~phongvsphys.evaluator.Factors`. The error
+    budget renders every combination of factors this way, from one G-buffer.
+    Parameters as for :func:`render_hack`; ``attenuation`` and ``spot_exponent`` as for
+    :func:`lights_from_scene`.
+    """
+
+    def __init__(self, scene, spp: int = 1, seed: int = 0, area_samples: int = 256, env_samples: int = 4,
+                 attenuation=None, spot_exponent=None):
+        spp, seed = _check_count(spp, "spp"), _check_seed(seed)
+        self.area_samples = _check_count(area_samples, "area_samples")
+        self.env_samples = _check_count(env_samples, "env_samples")
+        self.scene = load_scene(scene)
+        self.seed = seed
+        self.lights = lights_from_scene(self.scene, self.area_samples, attenuation, spot_exponent)
+        self.environment = None
+        environment = self.scene.environment()
+        if environment is not None and environment.class_name() != "ConstantBackgroundEmitter":
+            self.environment = _environment_light(environment)[1]
+        self.gbuffer = gbuffer(self.scene, spp, seed)
+        self.visibility = make_visibility(self.scene)
+        self._materials = {}
+
+    def materials(self, convention):
+        """The scene's materials for ``convention`` (see :func:`materials_from_scene`), cached."""
+        from .factors import Factors
+
+        key = "normalising" if convention == "physical" or (
+            isinstance(convention, Factors) and (convention.normalised_lobe or convention.traced)) else "as_written"
+        if key not in self._materials:
+            self._materials[key] = materials_from_scene(self.scene, convention, with_textures=True)
+        return self._materials[key]
+
+    def _groups(self, convention) -> list:
+        """(material, textures, shape indices) of the shapes that are shaded together: those
+        that share a material and its textures; black ones are left out."""
+        materials, textures = self.materials(convention)
+        groups: dict = {}
+        for i, (material, shape_textures) in enumerate(zip(materials, textures)):
+            if not _is_black(material):
+                key = (material, tuple((k, id(v)) for k, v in sorted(shape_textures.items())))
+                groups.setdefault(key, (material, shape_textures, []))[2].append(i)
+        return list(groups.values())
+
+    def _reflectance(self, textures, rays):
+        """The textures evaluated at the hit points of ``rays`` (``None`` when there are none)."""
+        import drjit as dr
+        import mitsuba as mi
+
+        if not textures:
+            return None
+        si = dr.gather(type(self.gbuffer.interaction), self.gbuffer.interaction, rays)
+        return {name: mi.Color3f(texture.eval(si)) for name, texture in textures.items()}
+
+    def render(self, convention="lecture", shadows: bool = False, monte_carlo: bool = False) -> np.ndarray:
+        """The (H, W, 3) float32 image for ``convention`` (``shadows``, ``monte_carlo`` as for
+        :func:`render_hack`)."""
+        import dataclasses
+
+        import drjit as dr
+        import mitsuba as mi
+
+        from .evaluator import shade
+        from .factors import PRESETS, Factors
+
+        if isinstance(convention, Factors):
+            factors = convention
+        elif convention == "opengl":
+            factors = None
+        elif isinstance(convention, str) and convention in PRESETS:
+            factors = dataclasses.replace(PRESETS[convention], shadows=bool(shadows))
+        else:
+            raise ValueError(f"convention must be one of {CONVENTIONS} or a phongvsphys.evaluator.Factors, "
+                             f"got {convention!r}")
+        if factors is not None and not isinstance(convention, str):
+            # Factors go through the per-ray path, so that a ray's random numbers are the same
+            # here as in any combination rendered by render_combinations.
+            return self.render_combinations([factors.on()], monte_carlo=monte_carlo)[0]
+        gb = self.gbuffer
+        groups = self._groups(convention if factors is None else factors)
+        needs_rays = shadows if factors is None else (factors.traced or factors.shadows or factors.occlusion)
+        visibility = self.visibility if needs_rays else None
+        shading = "opengl" if factors is None else factors
+        # The Monte Carlo parts draw from their own streams: the pixel jitter's seed, moved on.
+        mc_seed = (self.seed * 7919 + 104729) if monte_carlo else None
+
+        radiance = dr.zeros(mi.Color3f, dr.width(gb.shape_index))
+        for group, (material, textures, shape_indices) in enumerate(groups):  # a loop over materials, not rays
+            mask = dr.zeros(mi.Bool, dr.width(gb.shape_index))
+            for i in shape_indices:
+                mask |= gb.shape_index == i
+            rays = dr.compress(mask)
+            if dr.width(rays) == 0:
+                continue
+            colour = shade(dr.gather(mi.Point3f, gb.position, rays), dr.gather(mi.Vector3f, gb.normal, rays),
+                           dr.gather(mi.Point3f, gb.eye, rays), material, self.lights,
+                           convention=shading, visibility=visibility,
+                           geometric_normal=dr.gather(mi.Vector3f, gb.geometric_normal, rays),
+                           seed=None if mc_seed is None else mc_seed + 31 * group, env_samples=self.env_samples,
+                           environment=self.environment, reflectance=self._reflectance(textures, rays))
+            dr.scatter(radiance, mi.Color3f(colour), rays)
+        radiance = (radiance + gb.emitted) * gb.weight
+
+        # Box filter: the mean of each pixel's spp consecutive rays.
+        channels = [dr.block_sum(radiance[c], gb.spp) * (1.0 / gb.spp) for c in range(3)]
+        image = np.stack([np.asarray(c, dtype=np.float32) for c in channels], axis=-1)
+        return image.reshape(gb.height, gb.width, 3)
+
+
+    def render_combinations(self, combinations, monte_carlo: bool = True) -> list:
+        """One image per combination of factors (each a collection of factor names), all
+        shaded in one kernel per material: the G-buffer is replicated once per combination and
+        each copy carries its own flags (:class:`~phongvsphys.evaluator.FactorLanes`). Copies of
+        a ray draw the same random numbers in every combination (common random numbers)."""
+        import drjit as dr
+        import mitsuba as mi
+
+        from .evaluator import shade
+        from .factors import FactorLanes, Factors
+
+        combinations = [Factors.from_names(c) for c in combinations]
+        count = len(combinations)
+        if count == 0:
+            return []
+        gb = self.gbuffer
+        total = dr.width(gb.shape_index)
+        groups = self._groups(Factors(traced=True))
+        table = {name: mi.Bool([getattr(c, name) for c in combinations]) for name in Factors.names()}
+        mc_seed = (self.seed * 7919 + 104729) if monte_carlo else None
+
+        radiance = dr.zeros(mi.Color3f, total * count)
+        for group, (material, textures, shape_indices) in enumerate(groups):  # a loop over materials, not rays
+            mask = dr.zeros(mi.Bool, total)
+            for i in shape_indices:
+                mask |= gb.shape_index == i
+            rays = dr.compress(mask)
+            width = dr.width(rays)
+            if width == 0:
+                continue
+            lane = dr.arange(mi.UInt32, width * count)
+            combination = lane // dr.opaque(mi.UInt32, width)
+            ray = dr.gather(mi.UInt32, rays, lane - combination * dr.opaque(mi.UInt32, width))
+            lanes = FactorLanes({n: dr.gather(mi.Bool, f, combination) for n, f in table.items()}, ray)
+            colour = shade(dr.gather(mi.Point3f, gb.position, ray), dr.gather(mi.Vector3f, gb.normal, ray),
+                           dr.gather(mi.Point3f, gb.eye, ray), material, self.lights,
+                           convention=Factors(traced=True), visibility=self.visibility,
+                           geometric_normal=dr.gather(mi.Vector3f, gb.geometric_normal, ray),
+                           seed=None if mc_seed is None else mc_seed + 31 * group, env_samples=self.env_samples,
+                           environment=self.environment, lanes=lanes, reflectance=self._reflectance(textures, ray))
+            dr.scatter(radiance, mi.Color3f(colour), combination * dr.opaque(mi.UInt32, total) + ray)
+        ray_of_lane = dr.arange(mi.UInt32, total * count) % dr.opaque(mi.UInt32, total)
+        emitted = dr.gather(mi.Color3f, gb.emitted, ray_of_lane)
+        weight = dr.gather(mi.Color3f, gb.weight, ray_of_lane)
+        radiance = (radiance + emitted) * weight
+        channels = [dr.block_sum(radiance[c], gb.spp) * (1.0 / gb.spp) for c in range(3)]
+        images = np.stack([np.asarray(c, dtype=np.float32) for c in channels], axis=-1)
+        return list(images.reshape(count, gb.height, gb.width, 3))
+
+
+def render_hack(scene, convention="lecture", shadows: bool = False, spp: int = 1, seed: int = 0,
+                area_samples: int = 256, monte_carlo: bool = False, env_samples: int = 4) -> np.ndarray:
+    """Render ``scene`` with the lecture's lighting model: an (H, W, 3) float32 image.
+
+    Parameters:
+    ``scene``: a path to a Mitsuba XML file or a loaded ``mi.Scene``; its first sensor gives
+    the camera and film, its shapes' BSDFs the materials and its emitters the lights (module
+    docstring).
+    ``convention``: ``"lecture"``, ``"opengl"`` or ``"physical"``, or a
+    :class:`~phongvsphys.evaluator.Factors`, passed to :func:`phongvsphys.evaluator.shade`
+    (see there for the formula of each).
+    ``shadows``: for the named conventions, trace shadow rays (``scene.ray_test``) to every
+    light and area-light sample (it switches the ``shadows`` factor on); with
+    :class:`~phongvsphys.evaluator.Factors` the factors decide and this is ignored.
+    ``spp``: primary rays per pixel (pixel jitter, as Mitsuba draws them); the shading of a
+    pixel's rays is averaged (box filter). ``seed``: seed of the pixel jitter.
+    ``area_samples``: points per area light (:class:`~phongvsphys.lights.AreaLight`).
+    ``monte_carlo``: sample the occluded environment (``env_samples`` directions per ray) and
+    shift each ray's area-light points at random (the ``occlusion`` and ``light_shapes``
+    factors); ``False``: the environment unoccluded, area lights at fixed quadrature points.
+
+    The image writes with ``mi.Bitmap`` / ``mi.util.write_bitmap`` as EXR or PNG. Raises
+    ``ValueError`` naming a bad ``convention``, ``spp``, ``seed`` or ``area_samples``, an
+    unsupported BSDF (and its shape) or emitter; ``FileNotFoundError`` for a missing file.
+    """
+    from ..backend import require_tool_variant
+    from .factors import PRESETS, Factors
+
+    require_tool_variant("render_hack()")
+    if not (isinstance(convention, Factors) or convention == "opengl"
+            or (isinstance(convention, str) and convention in PRESETS)):
+        raise ValueError(f"convention must be one of {CONVENTIONS} or a phongvsphys.evaluator.Factors, "
+                         f"got {convention!r}")
+    renderer = LectureRenderer(scene, spp=spp, seed=seed, area_samples=area_samples, env_samples=env_samples)
+    return renderer.render(convention, shadows=shadows, monte_carlo=monte_carlo)
+
+
+HackRenderer = LectureRenderer  # its former name
