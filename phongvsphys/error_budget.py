@@ -255,12 +255,12 @@ def _stand_ins(source, authored_scene, requested: dict | None):
     """The stand-in of each BSDF node: (replacements towards Phong, towards physical, records).
 
     A ``phong`` material's physical stand-in: one given in ``requested`` (BSDF id -> dict), else
-    a sibling node ``ID.physical`` of the scene, else :func:`phongvsphys.mapping.stand_in_for_bsdf`
+    a sibling node ``ID.physical`` of the scene, else :func:`phongvsphys.standins.stand_in_for_bsdf`
     (the albedo kept, with its residual). A physical material's Phong stand-in: a sibling
-    ``ID.phong``, else :func:`phongvsphys.mapping.phong_stand_in` (with its BRDF-space error);
+    ``ID.phong``, else :func:`phongvsphys.standins.phong_stand_in` (with its BRDF-space error);
     ``diffuse`` needs none (Lambert is Phong with k_s = 0).
     """
-    from . import mapping
+    from . import standins
     from .scene_io import PHONG_PLUGINS, node_index
 
     by_id = {}
@@ -280,7 +280,7 @@ def _stand_ins(source, authored_scene, requested: dict | None):
             (to_physical if record.side == "physical" else to_phong)[node.index] = sibling
             record.stand_in, record.source = f"scene:{node.id}.{record.side}", "named by the scene"
         elif node.plugin in PHONG_PLUGINS:
-            chosen = mapping.stand_in_for_bsdf(bsdf)
+            chosen = standins.stand_in_for_bsdf(bsdf)
             to_physical[node.index] = record.stand_in = chosen.bsdf
             record.source = f"mapping.stand_in ({chosen.kind}): {chosen.note}"
             record.residual = {"albedo": {k: [float(x) for x in v] for k, v in chosen.albedo_residual.items()}}
@@ -288,7 +288,7 @@ def _stand_ins(source, authored_scene, requested: dict | None):
             continue  # Lambert is the Phong model with k_s = 0: nothing to stand in for
         else:
             try:
-                chosen = mapping.phong_stand_in(bsdf)
+                chosen = standins.phong_stand_in(bsdf)
             except ValueError as exc:
                 raise ValueError(f"{source.label}: {exc}") from None
             to_phong[node.index] = record.stand_in = chosen.equivalent.as_dict()

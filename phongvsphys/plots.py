@@ -17,7 +17,7 @@ matplotlib.use("Agg")  # files only, no display (and safe in tests / on servers)
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .mapping import phong_exponent_from_alpha  # noqa: E402
+from .microfacet import phong_exponent_from_alpha  # noqa: E402
 
 #: Dynamic range of the log-scale polar plots, in decades below the largest value.
 LOG_DECADES = 4

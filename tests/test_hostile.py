@@ -636,21 +636,21 @@ def test_review2_item20_a_poisoned_albedo_cache_is_measured_again(tmp_path, monk
     warning that names the cache file."""
     import warnings
 
-    from phongvsphys import mapping
+    from phongvsphys import albedo
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-    monkeypatch.setattr(mapping, "_MEASURED", mapping._MeasuredAlbedos())
-    mapping.coated_albedo.cache_clear()
-    clean = mapping.coated_albedo(0.04, 0.2)
+    monkeypatch.setattr(albedo, "_MEASURED", albedo._MeasuredAlbedos())
+    albedo.coated_albedo.cache_clear()
+    clean = albedo.coated_albedo(0.04, 0.2)
     path = tmp_path / "cache" / "phongvsphys" / "albedo.json"
     entries = json.loads(path.read_text())
     assert len(entries) == 1
     path.write_text(json.dumps({key: poison for key in entries}))
-    monkeypatch.setattr(mapping, "_MEASURED", mapping._MeasuredAlbedos())
-    mapping.coated_albedo.cache_clear()
+    monkeypatch.setattr(albedo, "_MEASURED", albedo._MeasuredAlbedos())
+    albedo.coated_albedo.cache_clear()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        again = mapping.coated_albedo(0.04, 0.2)
+        again = albedo.coated_albedo(0.04, 0.2)
     assert again == clean
     assert any(str(path) in str(w.message) for w in caught), [str(w.message) for w in caught]
     assert json.loads(path.read_text()) == entries

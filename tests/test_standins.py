@@ -397,3 +397,41 @@ def test_measured_albedos_are_kept_across_runs_and_a_damaged_cache_is_ignored(tm
     assert mapping._MeasuredAlbedos().get("probe", measure, count=2) == [0.25, 0.5] and len(calls) == 1
     (tmp_path / "phongvsphys" / "albedo.json").write_text("{not json")
     assert mapping._MeasuredAlbedos().get("probe", measure, count=2) == [0.25, 0.5] and len(calls) == 2
+
+
+class _Described:
+    """A stand-in for a Mitsuba object whose description (``to_string``) is all we know."""
+
+    def __init__(self, text):
+        self.text = text
+
+    def __str__(self):
+        return self.text
+
+    def id(self):
+        return "odd"
+
+    def class_name(self):
+        return "RoughConductor"
+
+
+@pytest.mark.parametrize("reader, text", [
+    ("_distribution", "RoughConductor[alpha = 0.1]"),
+    ("_described_phong", "PhongBSDF[exponent=20]"),
+])
+def test_a_description_that_does_not_say_is_an_error_not_a_default(reader, text):
+    """Issue 21, item 2: where only a BSDF's description tells a value, a pattern that does not
+    match raises, naming the BSDF and what it looked for; it used to return ``beckmann`` (a GGX
+    conductor would then get Beckmann's exponent) or the ``phong`` lobe."""
+    from phongvsphys import bsdf_reading
+
+    with pytest.raises(ValueError, match="odd"):
+        getattr(bsdf_reading, reader)(_Described(text))
+
+
+@pytest.mark.parametrize("distribution", ["beckmann", "ggx"])
+def test_the_distribution_is_read_from_a_real_rough_conductor(distribution):
+    from phongvsphys import bsdf_reading
+
+    bsdf = mi.load_dict({"type": "roughconductor", "distribution": distribution, "alpha": 0.2})
+    assert bsdf_reading._distribution(bsdf) == distribution

@@ -403,11 +403,12 @@ def _image_fit_from_cache(summary: dict, images: dict) -> tuple[dict, dict]:
 
 def _image_fit_uncached(spec, settings, grid, img_settings) -> tuple[dict, dict]:
     """The fits of :func:`run_image_fit` themselves: ``(summary, images and loss history)``."""
-    from .. import fitting, mapping
+    from .. import fitting
+    from ..bsdf_reading import phong_equivalent
 
     bsdf = spec.load()
     brdf_fit = fitting.fit_phong(bsdf, "blinn", settings, grid)
-    eq = mapping.phong_equivalent(bsdf, "blinn")
+    eq = phong_equivalent(bsdf, "blinn")
     start = fitting.PhongParams(eq.diffuse, eq.specular, float(eq.exponent), "blinn")
     result = fitting.image_space_fit(spec.plugin_dict, start, img_settings, brdf_fit.params)
     summary = dict(result.as_dict(), target=spec.label, settings=(

@@ -17,7 +17,8 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from .. import mapping, model
+from .. import model
+from ..bsdf_reading import phong_equivalent
 from ..brdf_eval import eval_cosine
 from ..errors import UserError
 from .metric import FitGrid, make_grid, ngan_error, ngan_norm, squared_error
@@ -93,7 +94,7 @@ def initial_guesses(target_bsdf, lobe: str, count: int, seed: int) -> list[Phong
     of the NumPy generator used for the random guesses (log-uniform n in [1, 10^4]).
     """
     try:
-        eq = mapping.phong_equivalent(target_bsdf, lobe=lobe)
+        eq = phong_equivalent(target_bsdf, lobe=lobe)
         base = PhongParams(eq.diffuse, eq.specular, max(float(eq.exponent), 1.0), lobe)
     except ValueError:
         base = PhongParams((0.3,) * 3, (0.3,) * 3, 20.0, lobe)
@@ -183,8 +184,8 @@ class AnalyticComparison:
 
 
 def analytic_comparison(target_bsdf, lobe: str, grid: FitGrid) -> AnalyticComparison:
-    """Evaluate :func:`phongvsphys.mapping.phong_equivalent` of ``target_bsdf`` with ``lobe`` on ``grid``."""
-    eq = mapping.phong_equivalent(target_bsdf, lobe=lobe)
+    """Evaluate :func:`phongvsphys.bsdf_reading.phong_equivalent` of ``target_bsdf`` with ``lobe`` on ``grid``."""
+    eq = phong_equivalent(target_bsdf, lobe=lobe)
     params = PhongParams(eq.diffuse, eq.specular, float(eq.exponent), eq.lobe)
     err = ngan_error(load_phong(params), target_bsdf, grid)
     return AnalyticComparison(params, err, err / max(ngan_norm(target_bsdf, grid), 1e-30))

@@ -204,7 +204,7 @@ def material_from_bsdf(bsdf, shape_name: str = ""):
     no Phong equivalent, or a textured ``k_s`` / exponent.
     """
     from ..lights import Material
-    from ..mapping import phong_equivalent, plugin_name
+    from ..bsdf_reading import phong_equivalent, plugin_name
 
     if not hasattr(bsdf, "phong_parameters"):
         equivalent = phong_equivalent(bsdf, shape_name=shape_name)
