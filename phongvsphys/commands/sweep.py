@@ -32,12 +32,14 @@ def register(app: typer.Typer) -> None:
 
         from ..sweep import load_spec
         from ..sweep.runner import progress_printer, run_sweep
+        from ..sweep.store import check_sweep_folder
 
         if variant is not None and variant not in mi.variants():
             raise ValueError(f"--variant {variant!r} is not one of this Mitsuba's variants: {', '.join(mi.variants())}")
         if scheduler is not None and workers is not None:
             raise ValueError("--workers applies to a local sweep; a --scheduler's cluster has its own workers")
         parsed = load_spec(spec)
+        check_sweep_folder(out)
         total = len(parsed.points(quick=quick))
         typer.echo(f"phongvsphys sweep: {parsed.title}: {total} point(s) -> {out}", err=True)
         if quiet:

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 from .point import run_point
 from .spec import Spec
-from .store import PointStore
+from .store import PointStore, check_sweep_folder
 
 #: Re-runs of a task whose code raised (a worker's death is counted by the scheduler instead).
 RETRIES = 2
@@ -88,6 +88,7 @@ def run_sweep(spec: Spec, out_dir, *, workers: int | None = None, scheduler: str
     processes: a script that calls this with ``workers`` > 0 needs Python's
     ``if __name__ == "__main__":`` guard (the ``phongvsphys`` command has it).
     """
+    check_sweep_folder(out_dir)  # before any work: a folder of the user's is never written
     points = spec.points(quick=quick)
     store = PointStore(out_dir)
     stored = store.keys()

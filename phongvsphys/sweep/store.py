@@ -17,6 +17,83 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 MANIFEST = "sweep.json"
+#: What a sweep writes in its folder's ``atlas/``: the figures, their rows and their entry.
+ATLAS_FILES = ("atlas.json", "points.parquet")
+ATLAS_SUFFIXES = (".png", ".svg")
+
+
+def valid_manifest(data) -> bool:
+    """Whether ``data`` (a parsed ``sweep.json``) is a sweep's description as
+    :func:`phongvsphys.sweep.runner.manifest` writes it: a title, the axes, the points' keys."""
+    return (isinstance(data, dict) and isinstance(data.get("title"), str)
+            and isinstance(data.get("axes"), list) and all(isinstance(a, str) for a in data["axes"])
+            and isinstance(data.get("keys"), list) and all(isinstance(k, str) for k in data["keys"]))
+
+
+def read_manifest(directory) -> dict | None:
+    """``DIR/sweep.json`` if it is a sweep's description (:func:`valid_manifest`), else ``None``
+    (missing, not JSON, or another file of that name)."""
+    try:
+        with open(os.path.join(os.fspath(directory), MANIFEST), encoding="utf-8") as f:
+            data = json.load(f)
+    except (OSError, UnicodeDecodeError, ValueError):
+        return None
+    return data if valid_manifest(data) else None
+
+
+def _sweep_entry(directory: str, name: str) -> list:
+    """The files under ``directory/name`` (a top-level entry of a sweep's folder) that a sweep
+    did not write, as relative paths (empty: the entry is the sweep's own)."""
+    path = os.path.join(directory, name)
+    if name == MANIFEST or (name.startswith(".sweep-") and name.endswith(".tmp")) or name == ".gitkeep":
+        return [] if os.path.isfile(path) and not os.path.islink(path) else [name]
+    if name not in ("points", "atlas") or os.path.islink(path) or not os.path.isdir(path):
+        return [name]
+    strangers = []
+    for entry in sorted(os.listdir(path)):
+        inner = os.path.join(path, entry)
+        if name == "points":
+            ours = entry.endswith(".parquet") or (entry.startswith(".part-") and entry.endswith(".tmp"))
+        else:
+            ours = entry in ATLAS_FILES or entry.endswith(ATLAS_SUFFIXES)
+        if not ours or os.path.islink(inner) or not os.path.isfile(inner):
+            strangers.append(f"{name}/{entry}")
+    return strangers
+
+
+def check_sweep_folder(directory) -> str:
+    """``directory`` (a sweep's ``--out``) as an absolute path, after the checks that must
+    pass before any point is computed: it is not a file, not ``/`` or the home folder, not
+    another command's output (a report's folder), and holds nothing but a previous sweep's
+    own files (``sweep.json``, ``points/*.parquet``, ``atlas/``), which a rerun resumes.
+    Raises a one-line ``UserError`` (or ``NotADirectoryError``) otherwise."""
+    from ..errors import UserError
+    from ..output import check_output_folder
+    from ..output import read_manifest as read_output_manifest
+
+    out = check_output_folder(directory)  # not a file
+    target = out.resolve()
+    home = os.environ.get("HOME")
+    if target == type(target)(target.anchor) or (home and target == type(target)(home).resolve()):
+        raise UserError(f"refusing to write into {out} ({target}): give a folder of its own, "
+                        f"e.g. --out reports/sweep")
+    if not out.is_dir():
+        return str(target)
+    other = read_output_manifest(out)
+    if other is not None:
+        raise UserError(f"output folder {out} holds the output of 'phongvsphys {other['kind']}', not of 'sweep': "
+                        f"give another folder (a sub-folder of a report's folder is shown in its report)")
+    names = sorted(os.listdir(out))
+    if read_manifest(out) is None:
+        strangers = [n for n in names if n != ".gitkeep"]  # no sweep here: only an empty folder will do
+    else:
+        strangers = [s for n in names for s in _sweep_entry(str(out), n)]
+    if strangers:
+        shown = ", ".join(repr(s) for s in strangers[:3]) + (f" and {len(strangers) - 3} more"
+                                                              if len(strangers) > 3 else "")
+        raise UserError(f"output folder {out} holds files that phongvsphys did not write ({shown}): "
+                        f"give an empty or new folder, or a previous sweep's folder")
+    return str(target)
 
 
 class PointStore:
@@ -76,9 +153,12 @@ class PointStore:
         os.replace(temporary, os.path.join(self.directory, MANIFEST))
 
     def manifest(self) -> dict | None:
-        """``DIR/sweep.json``, or ``None`` if there is none."""
+        """``DIR/sweep.json``, or ``None`` if there is none; a ``ValueError`` if it is not a
+        sweep's description (see :func:`valid_manifest`)."""
         path = os.path.join(self.directory, MANIFEST)
         if not os.path.isfile(path):
             return None
-        with open(path) as f:
-            return json.load(f)
+        data = read_manifest(self.directory)
+        if data is None:
+            raise ValueError(f"{path} is damaged: not a sweep's description (title, axes, keys)")
+        return data
