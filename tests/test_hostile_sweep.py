@@ -3,7 +3,7 @@
 Each test reproduces one finding of the hostile review of the sweep (its item number in the
 docstring) with specs and folders written into ``tmp_path``. Points that must be computed
 are 16 x 16 px at 4 spp; where only the folder handling matters, the points fail before
-rendering (``alpha = 0`` is refused by the rough conductor), which takes milliseconds.
+rendering (Mitsuba has no measured conductor ``Xx``), which takes a fraction of a second.
 """
 
 import json
@@ -16,22 +16,23 @@ import pytest
 from phongvsphys import cli
 from phongvsphys.sweep.store import PointStore
 
-#: Two points that fail at once (alpha = 0 is not a rough conductor): folder handling only.
+#: Two points that fail at once (no conductor "Xx" to load): folder handling only.
 FAST = """
 title = "hostile: fast-failing points"
 seed = 1
 [base]
 probe = "sphere_on_floor"
 material = "roughconductor"
+conductor = "Xx"
 size = 16
 spp = 4
 [axes]
-alpha = [0.0]
+alpha = [0.2]
 view_elevation = [10.0, 60.0]
 """
 
 #: Two real points (rough gold), 16 x 16 px, 4 spp.
-TWO = FAST.replace("alpha = [0.0]", "alpha = [0.3]")
+TWO = FAST.replace('conductor = "Xx"', 'conductor = "Au"')
 
 
 def _write(tmp_path, text=FAST, name="spec.toml"):
@@ -119,3 +120,112 @@ def test_1_a_sweep_folder_phongvsphys_wrote_resumes(tmp_path, capsys):
     assert status == 0 and (out / "atlas" / "atlas.json").is_file(), err
     status, err = _sweep(capsys, spec, "--out", out, "--workers", "0", "--quiet")
     assert status == 0 and "0 computed (0 failed), 2 already stored" in err
+
+
+# ---- 11, 14, 24, 27, 28: the spec -------------------------------------------------------
+
+def _parse_error(text) -> str:
+    from phongvsphys.sweep import parse_spec
+
+    with pytest.raises(ValueError) as info:
+        parse_spec(text, "bad.toml")
+    message = str(info.value)
+    assert message.startswith("bad.toml: ") and "\n" not in message and len(message) < 500, message
+    return message
+
+
+@pytest.mark.parametrize("change, named", [
+    (("view_elevation = [10.0, 60.0]", "view_elevation = {min = 10, max = 60, num = 1000000000}"),
+     "axes.view_elevation.num"),
+    (("alpha = [0.2]\nview_elevation = [10.0, 60.0]",
+      "k_d = {min = 0, max = 1, num = 1000}\nk_s = {min = 0, max = 1, num = 1000}\n"
+      "n = {min = 1, max = 100, num = 1000}"), "more than 100000 points"),
+    (("[axes]", '[sampling]\nmethod = "sobol"\npoints = 1000000000\n[axes]'), "sampling.points"),
+    (("[axes]", '[sampling]\nmethod = "halton"\npoints = 1000000000\n[axes]'), "sampling.points"),
+])
+def test_11_a_huge_sweep_is_counted_before_it_is_built(change, named):
+    """Item 11: ``num = 1e9`` allocated 7.45 GiB in ``linspace``, three axes of 1000 values
+    built 1e9 dicts before the limit was checked, and Sobol / Halton had no limit at all.
+    Now the count comes from the spec: refused at once, naming the key."""
+    text = FAST.replace(*change)
+    if "view_elevation = [" in text and "sampling" in text:
+        text = text.replace("view_elevation = [10.0, 60.0]", "view_elevation = {min = 10, max = 60}")
+    if "k_d = {" in text:
+        text = text.replace('material = "roughconductor"', 'material = "phong"')
+    assert named in _parse_error(text)
+
+
+@pytest.mark.parametrize("change, named", [
+    (('probe = "sphere_on_floor"', 'probe = ["sphere_on_floor"]'), "base.probe"),
+    (('probe = "sphere_on_floor"', 'probe = {name = "sphere_on_floor"}'), "base.probe"),
+    (("size = 16", "size = inf"), "base.size"),
+    (("size = 16", 'size = "big"'), "base.size"),
+    (("size = 16", "size = 1e30"), "base.size"),
+    (("size = 16", "size = nan"), "base.size"),                    # item 28
+    (("spp = 4", "spp = 0"), "base.spp"),
+    (('material = "roughconductor"', "material = 3"), "base.material"),
+    (('material = "roughconductor"', 'material = "velvet"'), "base.material"),
+    (("seed = 1", "seed = 1\n[sampling]\nmethod = \"grid\""), None),   # a valid spec, for contrast
+])
+def test_14_28_a_value_of_the_wrong_type_is_one_line_naming_the_key(change, named):
+    """Items 14 and 28: ``probe = [...]`` or a table (unhashable: TypeError), ``size = inf``
+    (OverflowError), ``size = "big"``, ``size = 1e30`` (a pyarrow OverflowError after
+    ``sweep.json`` was written), ``size = nan`` ("cannot convert float NaN to integer")."""
+    from phongvsphys.sweep import parse_spec
+
+    text = FAST.replace(*change)
+    if named is None:
+        assert len(parse_spec(text, "good.toml").points()) == 2
+        return
+    assert named in _parse_error(text)
+
+
+@pytest.mark.parametrize("axis, named", [
+    ("alpha = {min = 0.1, max = inf, num = 3}", "axes.alpha.max"),
+    ("alpha = {min = -inf, max = 0.5, num = 3}", "axes.alpha.min"),
+    ("alpha = {min = nan, max = 0.5, num = 3}", "axes.alpha.min"),
+    ("alpha = [0.1, inf]", "axes.alpha"),
+    ("alpha = [0.1, nan]", "axes.alpha"),
+    ("alpha = [0.1, 2.0]", "axes.alpha"),                          # outside the probe's range
+    ("size = [16, 1e30]", "axes.size"),
+    ("spp = {min = 1, max = 1e30, num = 2}", "axes.spp.max"),
+    ("light_distance = [0.5, 4.0]", "axes.light_distance"),         # inside the sphere
+])
+def test_24_a_non_finite_or_out_of_range_axis_is_refused(axis, named):
+    """Item 24: a range bound of ``inf`` was accepted (the grid became ``[0.1, inf, nan]``);
+    values outside a parameter's range failed only point by point, after the sweep began."""
+    text = FAST.replace("alpha = [0.2]", axis)
+    for key in ("size", "spp"):
+        if axis.startswith(key):
+            text = text.replace(f"{key} = {16 if key == 'size' else 4}\n", "")
+    assert named in _parse_error(text)
+
+
+@pytest.mark.parametrize("base, axis, named", [
+    ('material = "phong"', "alpha = [0.1, 0.3]", "axes.alpha"),
+    ('material = "roughconductor"', "n = [10.0, 50.0]", "axes.n"),
+    ('material = "roughconductor"', "ior = {min = 1.2, max = 2, num = 2}", "axes.ior"),
+    ('material = "roughconductor"\nlight = "point"', "light_size = [0.5, 1.0]", "axes.light_size"),
+])
+def test_27_an_axis_the_material_ignores_is_refused(base, axis, named):
+    """Item 27: ``alpha`` on a ``phong`` material was swept (and not even range-checked):
+    every point the same image. Now one line naming the axis and what uses it; an axis used
+    by one of the materials on a material axis is fine."""
+    from phongvsphys.sweep import parse_spec
+
+    text = FAST.replace('material = "roughconductor"', base).replace("alpha = [0.2]", axis)
+    message = _parse_error(text)
+    assert named in message and "ignore" in message
+    mixed = text.replace(base.splitlines()[0], "").replace("[axes]", '[axes]\nmaterial = ["phong", '
+                                                           '"roughconductor", "roughplastic"]')
+    if "light_size" not in axis:
+        assert len(parse_spec(mixed, "mixed.toml").points()) == 3 * 2 * 2
+
+
+def test_14_a_bad_value_on_the_command_line_writes_nothing(tmp_path, capsys):
+    """Item 14: ``size = 1e30`` left a lone ``sweep.json`` behind a pyarrow OverflowError."""
+    spec = _write(tmp_path, TWO.replace("size = 16", "size = 1e30"))
+    status, err = _sweep(capsys, spec, "--out", tmp_path / "out", "--workers", "0")
+    assert status == 2
+    _one_error_line(err, "base.size")
+    assert not (tmp_path / "out").exists()

@@ -138,14 +138,16 @@ def test_a_bad_spec_on_the_command_line_exits_2_with_one_line(tmp_path, capsys):
 # ---- Points and the store ---------------------------------------------------------------
 
 def test_an_invalid_point_is_recorded_with_its_one_line_error_and_not_retried(tmp_path):
-    """alpha = 0 is a smooth conductor, not a rough one: the probe refuses it before rendering;
-    the point is stored as failed with the reason, and a second run computes nothing."""
-    spec = _spec(tmp_path, FOUR_POINTS.replace("alpha = [0.1, 0.4]", "alpha = [0.0]"))
+    """Mitsuba has no measured conductor "Xx": loading the probe fails before rendering (a
+    value out of a parameter's range is refused with the spec, before any point); the point
+    is stored as failed with the reason, and a second run computes nothing."""
+    spec = _spec(tmp_path, FOUR_POINTS.replace("alpha = [0.1, 0.4]", "alpha = [0.2]").replace('"Au"', '"Xx"'))
     first = run_sweep(spec, tmp_path / "out", workers=0)
     assert (first.computed, first.failed) == (2, 2)
     rows = PointStore(tmp_path / "out").table().to_pylist()
     assert [r["status"] for r in rows] == ["failed", "failed"]
-    assert all("ValueError: alpha must be in (0, 1], got 0.0" in r["error"] and "\n" not in r["error"] for r in rows)
+    assert all('ValueError: cannot load scene' in r["error"] and "Xx" in r["error"] and "\n" not in r["error"]
+               for r in rows)
     again = run_sweep(spec, tmp_path / "out", workers=0)
     assert (again.computed, again.skipped) == (0, 2)
 

@@ -38,6 +38,26 @@ SPHERE_ON_FLOOR = {
 }
 MATERIALS = ("phong", "roughconductor", "roughplastic")
 LIGHTS = ("point", "spot", "area")
+#: The range of each numeric parameter: (low, high, whether low itself is excluded). The
+#: probes check a point's values against it; a spec's values are checked against it up front.
+RANGES = {
+    "k_d": (0, 1, False), "k_s": (0, 1, False), "n": (0, 1e5, True), "alpha": (0, 1, True), "ior": (1, 4, True),
+    "light_distance": (1.05, 1e3, False),  # outside the unit sphere
+    "light_elevation": (-10, 90, False), "light_azimuth": (-360, 360, False), "light_size": (0, 10, True),
+    "spot_cutoff": (0, 90, True), "irradiance": (0, 1e6, False), "ambient": (0, 1e3, False),
+    "view_elevation": (0, 89.9, False), "size": (4, 4096, False), "spp": (1, 1 << 16, False),
+}
+#: Ranges that differ on one probe: probe -> {parameter: range}.
+PROBE_RANGES = {"flat_patch": {"light_elevation": (0, 90, True)}}  # a light below the patch lights its back
+#: Parameters that only some materials or lights use: parameter -> (the selecting
+#: parameter, the values that use it). A sweep varying one that none of its points uses
+#: would draw the same image at every value.
+USED_BY = {
+    "k_d": ("material", ("phong", "roughplastic")), "k_s": ("material", ("phong",)), "n": ("material", ("phong",)),
+    "alpha": ("material", ("roughconductor", "roughplastic")), "conductor": ("material", ("roughconductor",)),
+    "ior": ("material", ("roughplastic",)),
+    "light_size": ("light", ("area",)), "spot_cutoff": ("light", ("spot",)),
+}
 CAMERA_DISTANCE = 7.0
 
 
@@ -51,8 +71,18 @@ def _grey(value: float) -> dict:
     return {"type": "rgb", "value": [float(value)] * 3}
 
 
-def _check_range(params: dict, name: str, low: float, high: float, *, open_low: bool = False) -> float:
-    """``params[name]`` as a float, or a one-line ``ValueError`` naming it and its range."""
+def parameter_range(probe: str | None, name: str):
+    """``(low, high, open_low)`` of the numeric parameter ``name`` on ``probe`` (``None``: a
+    scene file), or ``None`` if it has no range (a name, such as ``material``)."""
+    return PROBE_RANGES.get(probe, {}).get(name, RANGES.get(name))
+
+
+def _check_range(params: dict, name: str, low: float | None = None, high: float | None = None, *,
+                 open_low: bool = False) -> float:
+    """``params[name]`` as a float, or a one-line ``ValueError`` naming it and its range
+    (``low``, ``high``, ``open_low``: by default the parameter's :data:`RANGES` entry)."""
+    if low is None:
+        low, high, open_low = RANGES[name]
     value = params[name]
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise ValueError(f"{name} must be a number, got {value!r}")
@@ -67,17 +97,17 @@ def _material(p: dict) -> dict:
     """The probed sphere's BSDF (id ``probe``)."""
     kind = p["material"]
     if kind == "phong":
-        return {"type": "phong", "id": "probe", "diffuse_reflectance": _grey(_check_range(p, "k_d", 0, 1)),
-                "specular_reflectance": _grey(_check_range(p, "k_s", 0, 1)),
-                "exponent": _check_range(p, "n", 0, 1e5, open_low=True)}
+        return {"type": "phong", "id": "probe", "diffuse_reflectance": _grey(_check_range(p, "k_d")),
+                "specular_reflectance": _grey(_check_range(p, "k_s")),
+                "exponent": _check_range(p, "n")}
     if kind == "roughconductor":
         return {"type": "roughconductor", "id": "probe", "distribution": "ggx",
-                "alpha": _check_range(p, "alpha", 0, 1, open_low=True), "material": str(p["conductor"])}
+                "alpha": _check_range(p, "alpha"), "material": str(p["conductor"])}
     if kind == "roughplastic":
         return {"type": "roughplastic", "id": "probe", "distribution": "ggx",
-                "alpha": _check_range(p, "alpha", 0, 1, open_low=True),
-                "int_ior": _check_range(p, "ior", 1, 4, open_low=True),
-                "diffuse_reflectance": _grey(_check_range(p, "k_d", 0, 1))}
+                "alpha": _check_range(p, "alpha"),
+                "int_ior": _check_range(p, "ior"),
+                "diffuse_reflectance": _grey(_check_range(p, "k_d"))}
     raise ValueError(f"material must be one of {', '.join(MATERIALS)}, got {kind!r}")
 
 
@@ -85,22 +115,22 @@ def _light(p: dict) -> dict:
     """The one light, at ``light_distance`` and ``light_elevation``, aimed at the sphere's centre."""
     import mitsuba as mi
 
-    distance = _check_range(p, "light_distance", 1.05, 1e3)  # outside the unit sphere
-    irradiance = _check_range(p, "irradiance", 0, 1e6)
+    distance = _check_range(p, "light_distance")
+    irradiance = _check_range(p, "irradiance")
     # By default the light sits to the side of the camera, so that the sphere's highlight is off-centre.
-    position = [distance * c for c in _direction(_check_range(p, "light_elevation", -10, 90),
-                                                 _check_range(p, "light_azimuth", -360, 360))]
+    position = [distance * c for c in _direction(_check_range(p, "light_elevation"),
+                                                 _check_range(p, "light_azimuth"))]
     intensity = irradiance * distance ** 2  # E = I / d^2 at the centre: the same for every distance
     kind = p["light"]
     if kind == "point":
         return {"type": "point", "position": position, "intensity": _grey(intensity)}
     aim = mi.ScalarTransform4f().look_at(origin=position, target=[0, 0, 0], up=[0, 1, 0])
     if kind == "spot":
-        cutoff = _check_range(p, "spot_cutoff", 0, 90, open_low=True)
+        cutoff = _check_range(p, "spot_cutoff")
         return {"type": "spot", "to_world": aim, "intensity": _grey(intensity), "cutoff_angle": cutoff,
                 "beam_width": 0.75 * cutoff}
     if kind == "area":
-        side = _check_range(p, "light_size", 0, 10, open_low=True)
+        side = _check_range(p, "light_size")
         # A small Lambertian emitter of radiance L and area A has intensity L A along its normal.
         return {"type": "rectangle", "to_world": aim @ mi.ScalarTransform4f().scale([side / 2, side / 2, 1]),
                 "emitter": {"type": "area", "radiance": _grey(intensity / side ** 2)}}
@@ -120,9 +150,9 @@ def _scene(p: dict, target: list, fov: float, objects: dict) -> dict:
     degrees, the point's film and sampler, ``objects``, the light and the sky."""
     import mitsuba as mi
 
-    size = int(_check_range(p, "size", 4, 4096))
-    spp = int(_check_range(p, "spp", 1, 1 << 16))
-    eye = [CAMERA_DISTANCE * c for c in _direction(_check_range(p, "view_elevation", 0, 89.9), 0.0)]
+    size = int(_check_range(p, "size"))
+    spp = int(_check_range(p, "spp"))
+    eye = [CAMERA_DISTANCE * c for c in _direction(_check_range(p, "view_elevation"), 0.0)]
     return {
         "type": "scene",
         "camera": {"type": "perspective", "fov": fov,
@@ -131,7 +161,7 @@ def _scene(p: dict, target: list, fov: float, objects: dict) -> dict:
                    "sampler": {"type": "independent", "sample_count": spp}},
         **objects,
         "light": _light(p),
-        "sky": {"type": "constant", "radiance": _grey(_check_range(p, "ambient", 0, 1e3))},
+        "sky": {"type": "constant", "radiance": _grey(_check_range(p, "ambient"))},
     }
 
 
@@ -176,7 +206,8 @@ def flat_patch(**overrides) -> dict:
     import mitsuba as mi
 
     p = _probe_parameters("flat_patch", FLAT_PATCH, overrides)
-    _check_range(p, "light_elevation", 0, 90, open_low=True)  # a light below the patch lights its back
+    low, high, open_low = PROBE_RANGES["flat_patch"]["light_elevation"]
+    _check_range(p, "light_elevation", low, high, open_low=open_low)
     return _scene(p, [0, 0, 0], PATCH_FOV, {
         "patch": {"type": "rectangle", "bsdf": _material(p),
                   "to_world": mi.ScalarTransform4f().rotate([1, 0, 0], -90)},

@@ -32,18 +32,23 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import os
 import tomllib
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .probes import PROBES
+from .probes import LIGHTS, MATERIALS, PROBES, USED_BY, parameter_range
 
 SAMPLING_METHODS = ("grid", "sobol", "halton")
 #: Axes a scene file can have: the budget sets its film and sample count, nothing else.
 SCENE_FILE_AXES = ("size", "spp")
 INTEGER_PARAMETERS = ("size", "spp")
+#: The most points a sweep may have (a grid's product of its axes, or a sample's ``points``).
+MAX_POINTS = 100_000
+#: Parameters whose values are names; the others are numbers. Name -> its choices (``None``: any).
+NAME_PARAMETERS = {"material": MATERIALS, "light": LIGHTS, "conductor": None}
 #: --quick: every point at this size and sample count.
 QUICK = {"size": 16, "spp": 4}
 TOP_LEVEL_KEYS = ("title", "seed", "steps", "base", "sampling", "axes")
@@ -144,13 +149,32 @@ def point_key(scene_identity: dict, params: dict, steps, seed: int, version: str
 
 
 def _number(value, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{key} must be a number, got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{key} must be a finite number, got {value!r}")
     return float(value)
 
 
-def _axis(name: str, value, method: str):
-    """One axis: a non-empty list of values, or a range table ``{min, max[, num]}``."""
+def _check_value(name: str, value, key: str, probe: str | None) -> None:
+    """A one-line ``ValueError`` naming ``key`` unless ``value`` suits the parameter ``name``
+    of ``probe`` (``None``: a scene file): a name from its choices, or a finite number in its range."""
+    if name in NAME_PARAMETERS:
+        choices = NAME_PARAMETERS[name]
+        if not isinstance(value, str) or (choices is not None and value not in choices):
+            raise ValueError(f"{key} must be {'one of ' + ', '.join(choices) if choices else 'a name'}, "
+                             f"got {value!r}")
+        return
+    number = _number(value, key)
+    bounds = parameter_range(probe, name)
+    if bounds is not None:
+        low, high, open_low = bounds
+        if number < low or number > high or (open_low and number == low):
+            raise ValueError(f"{key}: {name} must be in {'(' if open_low else '['}{low}, {high}], got {value!r}")
+
+
+def _axis(name: str, value, method: str, probe: str | None = None):
+    """One axis of parameter ``name`` (of ``probe``; ``None``: a scene file): a non-empty list
+    of values, or a range table ``{min, max[, num]}``; each value, and a range's bounds, in
+    the parameter's range. Returns the axis and a grid's values (``None`` if sampled or listed)."""
     key = f"axes.{name}"
     if isinstance(value, list):
         if not value:
@@ -158,7 +182,13 @@ def _axis(name: str, value, method: str):
         kinds = {type(v) for v in value}
         if not (kinds <= {int, float} or kinds == {str}):
             raise ValueError(f"{key} must list numbers or strings (one kind), got {value!r}")
+        if len(value) > MAX_POINTS:
+            raise ValueError(f"{key} lists more than {MAX_POINTS} values")
+        for item in value:
+            _check_value(name, item, key, probe)
         return value, None
+    if isinstance(value, dict) and name in NAME_PARAMETERS:
+        raise ValueError(f"{key} is a name: list its values, e.g. {name} = [...]")
     if isinstance(value, dict):
         unknown = sorted(set(value) - {"min", "max", "num"})
         if unknown:
@@ -168,10 +198,14 @@ def _axis(name: str, value, method: str):
         low, high = _number(value["min"], f"{key}.min"), _number(value["max"], f"{key}.max")
         if not low <= high:
             raise ValueError(f"{key}.min ({low}) must not exceed {key}.max ({high})")
+        _check_value(name, value["min"], f"{key}.min", probe)
+        _check_value(name, value["max"], f"{key}.max", probe)
         if method == "grid":
             num = value.get("num")
             if isinstance(num, bool) or not isinstance(num, int) or num < 1:
                 raise ValueError(f"{key}.num must be a positive integer on a grid, got {num!r}")
+            if num > MAX_POINTS:  # before linspace allocates them
+                raise ValueError(f"{key}.num must be at most {MAX_POINTS}, got {num}")
             return {"min": low, "max": high}, [float(x) for x in np.linspace(low, high, num)]
         return {"min": low, "max": high}, None
     raise ValueError(f"{key} must be a list of values or a {{min, max, num}} table, got {value!r}")
@@ -219,7 +253,7 @@ def parse_spec(text: str, path: str = "<spec>") -> Spec:
     if (probe is None) == (scene is None):
         fail("base needs exactly one of probe and scene")
     if probe is not None:
-        if probe not in PROBES:
+        if not isinstance(probe, str) or probe not in PROBES:
             fail(f"base.probe: unknown probe {probe!r}; probes: {', '.join(PROBES)}")
         defaults = PROBES[probe][1]
     else:
@@ -234,6 +268,10 @@ def parse_spec(text: str, path: str = "<spec>") -> Spec:
             fail(f"base.{name}: unknown parameter; parameters: {', '.join(defaults)}")
         if isinstance(value, (list, dict)):
             fail(f"base.{name} must be a single value (vary it under [axes])")
+        try:
+            _check_value(name, value, f"base.{name}", probe)
+        except ValueError as exc:
+            fail(str(exc))
 
     sampling = data.get("sampling", {})
     if not isinstance(sampling, dict):
@@ -250,6 +288,8 @@ def parse_spec(text: str, path: str = "<spec>") -> Spec:
             fail("sampling.points applies to sobol and halton; a grid has the product of its axes")
     elif isinstance(count, bool) or not isinstance(count, int) or count < 1:
         fail(f"sampling.points must be a positive integer for {method}, got {count!r}")
+    elif count > MAX_POINTS:
+        fail(f"sampling.points must be at most {MAX_POINTS}, got {count}")
 
     raw_axes = data.get("axes", {})
     if not isinstance(raw_axes, dict) or not raw_axes:
@@ -262,15 +302,28 @@ def parse_spec(text: str, path: str = "<spec>") -> Spec:
         if name in base:
             fail(f"axes.{name} is also fixed in [base]")
         try:
-            axes[name], values = _axis(name, value, method)
+            axes[name], values = _axis(name, value, method, probe)
         except ValueError as exc:
             fail(str(exc))
         if values is not None:
             grid_values[name] = values
+    if probe is not None:
+        merged = {**defaults, **base}
+        for name in axes:
+            if name not in USED_BY:
+                continue
+            selector, users = USED_BY[name]
+            chosen = axes[selector] if isinstance(axes.get(selector), list) else [merged[selector]]
+            if not set(chosen) & set(users):
+                fail(f"axes.{name}: {selector} {', '.join(map(str, chosen))} ignores {name} (every point would "
+                     f"be the same); {name} applies to {selector} {', '.join(users)}")
+    if method == "grid":
+        # Counted from the axes, before any is built: a product beyond the limit is never listed.
+        count_grid = math.prod(len(v) if isinstance(v, list) else len(grid_values[k]) for k, v in axes.items())
+        if count_grid > MAX_POINTS:
+            fail(f"the grid has more than {MAX_POINTS} points ({count_grid}); sample it with sobol or halton")
     spec = Spec(title=title, seed=seed, steps=steps, probe=probe, scene=scene, base={**defaults, **base}, axes=axes,
                 method=method, count=count, path=path, text=text, grid_values=grid_values)
-    if method == "grid" and len(spec._grid(axes)) > 100_000:
-        fail("the grid has more than 100000 points; sample it with sobol or halton")
     return spec
 
 
