@@ -32,7 +32,7 @@ view_elevation = [10.0, 60.0]
 """
 
 #: Two real points (rough gold), 16 x 16 px, 4 spp.
-TWO = FAST.replace('conductor = "Xx"', 'conductor = "Au"')
+TWO = FAST.replace('conductor = "Xx"', 'conductor = "Au"').replace("fast-failing points", "two gold points")
 
 
 def _write(tmp_path, text=FAST, name="spec.toml"):
@@ -229,3 +229,98 @@ def test_14_a_bad_value_on_the_command_line_writes_nothing(tmp_path, capsys):
     assert status == 2
     _one_error_line(err, "base.size")
     assert not (tmp_path / "out").exists()
+
+
+# ---- 19: the variant, and retrying failed points ----------------------------------------
+
+def _cuda_works() -> bool:
+    from phongvsphys import backend
+
+    return backend.cuda_available()
+
+
+@pytest.mark.parametrize("variant", ["scalar_rgb", "llvm_ad_spectral",
+                                     pytest.param("cuda_ad_rgb", marks=pytest.mark.skipif(
+                                         _cuda_works(), reason="a GPU works here: cuda_ad_rgb is usable"))])
+def test_19_an_unusable_variant_is_refused_up_front(tmp_path, capsys, variant):
+    """Item 19: ``--variant scalar_rgb`` (or ``cuda_ad_rgb`` without a GPU) stored every
+    point as failed and exited 0. Now refused as ``report`` refuses it: exit 2, one line,
+    nothing written."""
+    status, err = _sweep(capsys, _write(tmp_path, TWO), "--out", tmp_path / "out", "--workers", "0",
+                         "--variant", variant)
+    assert status == 2
+    _one_error_line(err, variant)
+    assert not (tmp_path / "out").exists()
+
+
+def test_19_retry_failed_recomputes_the_points_stored_as_failed(tmp_path, capsys):
+    """Item 19: the variant is not in a point's key, so points stored as failed (by a run in
+    a variant that could not render) were never computed again. ``--retry-failed`` does."""
+    from phongvsphys.sweep import load_spec
+
+    spec_path = _write(tmp_path, TWO)
+    out = tmp_path / "out"
+    status, err = _sweep(capsys, spec_path, "--out", out, "--workers", "0", "--quiet", "--no-atlas")
+    assert status == 0 and "2 computed (0 failed)" in err
+    store = PointStore(out)
+    first = store.table().to_pylist()
+    # What a run in an unusable variant left behind: the same points, stored as failed.
+    for point in load_spec(spec_path).points():
+        store.write({"key": point.key, "index": point.index, "status": "failed",
+                     "error": "RuntimeError: the variant could not render", **point.params})
+    status, err = _sweep(capsys, spec_path, "--out", out, "--workers", "0", "--quiet", "--no-atlas")
+    assert status == 0 and "0 computed (0 failed), 2 already stored" in err
+    status, err = _sweep(capsys, spec_path, "--out", out, "--workers", "0", "--quiet", "--no-atlas",
+                         "--retry-failed")
+    assert status == 0 and "2 computed (0 failed), 0 already stored" in err, err
+    rows = store.table().to_pylist()
+    assert [r["status"] for r in rows] == ["ok", "ok"]
+    assert [r["total.ciede2000"] for r in rows] == pytest.approx([r["total.ciede2000"] for r in first], rel=1e-5)
+    status, err = _sweep(capsys, spec_path, "--out", out, "--workers", "0", "--quiet", "--no-atlas",
+                         "--retry-failed")
+    assert status == 0 and "0 computed (0 failed), 2 already stored" in err  # ok points are kept
+
+
+# ---- 23: damaged point files ------------------------------------------------------------
+
+def _damage(path, how):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    if how == "truncated":
+        data = path.read_bytes()
+        path.write_bytes(data[:len(data) // 2])
+    elif how == "foreign":
+        pq.write_table(pa.table({"a": [1, 2, 3]}), path)
+    elif how == "string index":  # a record whose index is text (ArrowTypeError on sorting, item 22)
+        row = pq.read_table(path).to_pylist()[0]
+        pq.write_table(pa.Table.from_pylist([{**row, "index": str(row["index"])}]), path)
+    elif how == "another key":  # a whole record, of another point, under this point's name
+        others = [p for p in path.parent.glob("*.parquet") if p != path]
+        path.write_bytes(others[0].read_bytes())
+
+
+@pytest.mark.parametrize("how", ["truncated", "foreign", "string index", "another key"])
+def test_23_a_damaged_point_file_is_computed_again_and_said_so(tmp_path, capsys, how):
+    """Item 23: a truncated points file counted as stored ("2 already stored") and the atlas
+    then failed on it, for good; a foreign Parquet file under a point's name counted as a
+    failed point with no error. Now a stored file is validated when read: a damaged one is
+    named in one line and computed again, and the atlas is drawn."""
+    spec = _write(tmp_path, TWO)
+    out = tmp_path / "out"
+    status, err = _sweep(capsys, spec, "--out", out, "--workers", "0", "--quiet", "--no-atlas")
+    assert status == 0, err
+    store = PointStore(out)
+    expected = store.table().to_pylist()
+    damaged = out / "points" / f"{expected[0]['key']}.parquet"
+    _damage(damaged, how)
+    status, err = _sweep(capsys, spec, "--out", out, "--workers", "0", "--quiet")
+    assert status == 0, err
+    assert "1 computed (0 failed), 1 already stored" in err
+    notes = [line for line in err.splitlines() if "file(s) damaged" in line]
+    assert len(notes) == 1 and expected[0]["key"] in notes[0], err
+    rows = store.table().to_pylist()
+    assert [(r["key"], r["status"]) for r in rows] == [(r["key"], "ok") for r in expected]
+    assert (out / "atlas" / "atlas.json").is_file()
+    status, err = _sweep(capsys, spec, "--out", out, "--workers", "0", "--quiet", "--no-atlas")
+    assert status == 0 and "0 computed (0 failed), 2 already stored" in err and "file(s) damaged" not in err

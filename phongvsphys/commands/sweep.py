@@ -26,28 +26,38 @@ def register(app: typer.Typer) -> None:
         quick: bool = typer.Option(False, "--quick", help="Every point at 16 x 16 px, 4 spp (a smoke test)."),
         atlas: bool = typer.Option(True, "--atlas/--no-atlas", help="Draw the atlas when the points are done."),
         quiet: bool = typer.Option(False, "--quiet", help="No progress output."),
+        retry_failed: bool = typer.Option(False, "--retry-failed",
+                                          help="Compute again the points stored as failed (e.g. by a run in a "
+                                               "variant that could not render)."),
     ) -> None:
         """Run the error budget at every point of SPEC not yet in OUT (resumable), then draw the atlas."""
         import mitsuba as mi  # noqa: F401 - after phongvsphys (the CLI imported it): the variants' names
 
         from ..sweep import load_spec
-        from ..sweep.runner import progress_printer, run_sweep
+        from ..backend import set_tool_variant
+        from ..sweep.runner import check_variant, progress_printer, run_sweep
         from ..sweep.store import check_sweep_folder
 
         if variant is not None and variant not in mi.variants():
             raise ValueError(f"--variant {variant!r} is not one of this Mitsuba's variants: {', '.join(mi.variants())}")
         if scheduler is not None and workers is not None:
             raise ValueError("--workers applies to a local sweep; a --scheduler's cluster has its own workers")
+        check_variant(variant)
+        if scheduler is None:
+            # As `report` does: the local workers run here, so the variant must work here (a
+            # point in a variant that cannot render is stored as failed, not computed again).
+            set_tool_variant(variant)
         parsed = load_spec(spec)
         check_sweep_folder(out)
         total = len(parsed.points(quick=quick))
         typer.echo(f"phongvsphys sweep: {parsed.title}: {total} point(s) -> {out}", err=True)
+        options = dict(workers=workers, scheduler=scheduler, variant=variant, quick=quick, retry_failed=retry_failed,
+                       notice=lambda line: typer.echo(line, err=True))
         if quiet:
-            result = run_sweep(parsed, out, workers=workers, scheduler=scheduler, variant=variant, quick=quick)
+            result = run_sweep(parsed, out, **options)
         else:
             with progress_printer(total) as step:
-                result = run_sweep(parsed, out, workers=workers, scheduler=scheduler, variant=variant, quick=quick,
-                                   progress=step)
+                result = run_sweep(parsed, out, progress=step, **options)
         rate = f", {result.rate:.3f} points/s" if result.rate else ""
         typer.echo(f"{result.computed} computed ({result.failed} failed), {result.skipped} already stored, "
                    f"in {result.seconds:.1f} s{rate}", err=True)

@@ -33,7 +33,9 @@ RETRIES = 2
 class SweepRun:
     """What :func:`run_sweep` did: ``points`` (in the spec), ``skipped`` (already stored),
     ``computed`` and ``failed`` (of those run now), ``seconds`` (wall time of the
-    computation), ``workers`` (processes used; 0 in-process), ``directory``."""
+    computation), ``workers`` (processes used; 0 in-process), ``directory``, ``damaged``
+    (stored files of the spec's points that were no whole record, computed again),
+    ``retried`` (points stored as failed, computed again by ``retry_failed``)."""
 
     points: int
     skipped: int
@@ -42,6 +44,8 @@ class SweepRun:
     seconds: float
     workers: int
     directory: str
+    damaged: int = 0
+    retried: int = 0
 
     @property
     def rate(self) -> float | None:
@@ -72,8 +76,25 @@ def default_workers() -> int:
     return max(1, os.cpu_count() or 1)
 
 
+def check_variant(variant: str | None) -> None:
+    """A one-line ``VariantUnavailableError`` unless ``variant`` (``None``: each worker's
+    best) is one the budget runs in (:data:`phongvsphys.backend.TOOL_VARIANTS`): a point in
+    another would fail, and be stored as failed."""
+    from ..backend import TOOL_VARIANTS
+    from ..errors import VariantUnavailableError
+
+    if variant is not None and variant not in TOOL_VARIANTS:
+        raise VariantUnavailableError(f"--variant {variant!r}: a sweep's points run in one of "
+                                      f"{', '.join(TOOL_VARIANTS)}")
+
+
+def _listed(keys) -> str:
+    return ", ".join(keys[:3]) + (f" and {len(keys) - 3} more" if len(keys) > 3 else "")
+
+
 def run_sweep(spec: Spec, out_dir, *, workers: int | None = None, scheduler: str | None = None,
-              variant: str | None = None, quick: bool = False, progress=None, client=None) -> SweepRun:
+              variant: str | None = None, quick: bool = False, progress=None, client=None,
+              retry_failed: bool = False, notice=None) -> SweepRun:
     """Compute and store every point of ``spec`` that ``out_dir`` does not hold yet.
 
     Parameters: ``spec`` (:class:`~phongvsphys.sweep.spec.Spec`); ``out_dir``, the dataset's
@@ -86,12 +107,22 @@ def run_sweep(spec: Spec, out_dir, *, workers: int | None = None, scheduler: str
     stop the sweep: what was stored stays); ``client``, an existing
     ``dask.distributed.Client`` to use (its cluster is not closed). Local workers are spawned
     processes: a script that calls this with ``workers`` > 0 needs Python's
-    ``if __name__ == "__main__":`` guard (the ``phongvsphys`` command has it).
+    ``if __name__ == "__main__":`` guard (the ``phongvsphys`` command has it);
+    ``retry_failed``, compute again the points stored as failed; ``notice``, a callable
+    receiving a one-line message (stored files found damaged, computed again).
     """
     check_sweep_folder(out_dir)  # before any work: a folder of the user's is never written
+    check_variant(variant)
     points = spec.points(quick=quick)
     store = PointStore(out_dir)
-    stored = store.keys()
+    statuses, damaged = store.scan()
+    wanted = {p.key for p in points}
+    retried = {k for k, status in statuses.items() if status != "ok" and k in wanted} if retry_failed else set()
+    stored = set(statuses) - retried
+    damaged = sorted(set(damaged) & wanted)
+    if damaged and notice is not None:
+        notice(f"{len(damaged)} stored point file(s) damaged (unreadable, or not that point's record), "
+               f"computed again: {_listed(damaged)}")
     todo = [p for p in points if p.key not in stored]
     counts = {"done": 0, "failed": 0}
     started = time.perf_counter()
@@ -120,7 +151,7 @@ def run_sweep(spec: Spec, out_dir, *, workers: int | None = None, scheduler: str
         store.write_manifest(manifest(spec, points, quick))
     return SweepRun(points=len(points), skipped=len(points) - len(todo), computed=counts["done"],
                     failed=counts["failed"], seconds=time.perf_counter() - started, workers=used,
-                    directory=store.directory)
+                    directory=store.directory, damaged=len(damaged), retried=len(retried))
 
 
 def _connect(workers, scheduler):

@@ -3,7 +3,9 @@
 A record is written to a temporary file and renamed into place (``os.replace`` is atomic), so
 an interrupted sweep leaves only whole files; the file name is the point's key, so a point
 written twice (a retried task) is still one file; and :meth:`PointStore.table` drops any
-duplicate key it meets on reading all the same. Figures of a failed point are null.
+duplicate key it meets on reading all the same. Figures of a failed point are null. A file
+that is not a whole record of its point (truncated, another program's) is damaged: read as
+no record, so the sweep computes that point again (:func:`read_point`).
 """
 
 from __future__ import annotations
@@ -96,6 +98,30 @@ def check_sweep_folder(directory) -> str:
     return str(target)
 
 
+#: A record's ``status``.
+STATUSES = ("ok", "failed")
+
+
+def read_point(path):
+    """The record stored in ``path`` (``DIR/points/KEY.parquet``) as a one-row table, or
+    ``None`` if the file is damaged: unreadable (truncated, not Parquet), or not one record
+    whose ``key`` is the file's name, with an integer ``index`` and a ``status`` of
+    :data:`STATUSES` (another program's Parquet file, another point's record)."""
+    try:
+        table = pq.read_table(path)
+    except (OSError, pa.ArrowException, ValueError):
+        return None
+    types = {"key": pa.types.is_string, "index": pa.types.is_integer, "status": pa.types.is_string}
+    if table.num_rows != 1 or any(name not in table.schema.names or not is_type(table.schema.field(name).type)
+                                  for name, is_type in types.items()):
+        return None
+    row = table.select(list(types)).to_pylist()[0]
+    key = os.path.basename(path)[:-len(".parquet")]
+    if row["key"] != key or row["index"] is None or row["status"] not in STATUSES:
+        return None
+    return table
+
+
 class PointStore:
     """The dataset under ``directory`` (created with the first record written).
 
@@ -109,9 +135,25 @@ class PointStore:
         if os.path.exists(self.directory) and not os.path.isdir(self.directory):
             raise ValueError(f"--out {self.directory} exists and is not a folder")
 
+    def _paths(self) -> list:
+        return sorted(glob.glob(os.path.join(self.points_dir, "*.parquet")))
+
+    def scan(self) -> tuple:
+        """What is stored: ``({key: status}, [damaged keys])``, the status of every whole
+        record and the names of the files that are not one (see :func:`read_point`)."""
+        statuses, damaged = {}, []
+        for path in self._paths():
+            table = read_point(path)
+            key = os.path.basename(path)[:-len(".parquet")]
+            if table is None:
+                damaged.append(key)
+            else:
+                statuses[key] = table.column("status")[0].as_py()
+        return statuses, damaged
+
     def keys(self) -> set:
-        """Keys of the points already stored."""
-        return {os.path.basename(p)[:-len(".parquet")] for p in glob.glob(os.path.join(self.points_dir, "*.parquet"))}
+        """Keys of the points already stored (whole records only: see :func:`read_point`)."""
+        return set(self.scan()[0])
 
     def write(self, record: dict) -> None:
         """Store one point's ``record`` (a flat dict with a ``key``) atomically."""
@@ -129,13 +171,18 @@ class PointStore:
     def table(self, keys=None) -> pa.Table:
         """Every stored record (or those whose key is in ``keys``) as one table, one row per
         key, sorted by the point's ``index``; columns missing from a record are null."""
-        paths = sorted(glob.glob(os.path.join(self.points_dir, "*.parquet")))
+        paths = self._paths()
         if keys is not None:
             keys = set(keys)
             paths = [p for p in paths if os.path.basename(p)[:-len(".parquet")] in keys]
-        if not paths:
+        tables = [t for t in map(read_point, paths) if t is not None]  # a damaged file is no record
+        if not tables:
             return pa.table({"key": pa.array([], pa.string()), "index": pa.array([], pa.int64())})
-        table = pa.concat_tables([pq.read_table(p) for p in paths], promote_options="permissive")
+        try:
+            table = pa.concat_tables(tables, promote_options="permissive")
+        except (pa.ArrowException, ValueError) as exc:  # records of one column in two types
+            raise ValueError(f"the points under {self.points_dir} cannot be read together: "
+                             f"{' '.join(str(exc).split())}") from None
         seen, keep = set(), []
         for i, key in enumerate(table.column("key").to_pylist()):
             if key not in seen:
