@@ -320,7 +320,7 @@ def _atlas_section(out_dir: Path, notes: list) -> list:
     from .sweep import atlas_section
 
     try:
-        return atlas_section(out_dir)
+        return atlas_section(out_dir, notes)  # a damaged sweep: a note of its own, the others shown
     except (ValueError, OSError) as exc:
         notes.append(f"the sweeps under {out_dir} could not be read: {_one_line(exc)}")
         return []

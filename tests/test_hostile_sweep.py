@@ -324,3 +324,44 @@ def test_23_a_damaged_point_file_is_computed_again_and_said_so(tmp_path, capsys,
     assert (out / "atlas" / "atlas.json").is_file()
     status, err = _sweep(capsys, spec, "--out", out, "--workers", "0", "--quiet", "--no-atlas")
     assert status == 0 and "0 computed (0 failed), 2 already stored" in err and "file(s) damaged" not in err
+
+
+# ---- 15, 22: damaged sweep data under a report's folder ---------------------------------
+
+SCENE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scenes", "lecture_point.xml")
+
+
+def test_15_22_damaged_sweep_data_is_a_note_in_the_report_not_a_failure(tmp_path, capsys):
+    """Items 15 and 22: a nested ``sweep.json`` of ``{}`` or ``[1, 2]``, an ``atlas.json`` of
+    ``{"figures": 5}``, a points file whose ``index`` is text: each aborted ``report`` after
+    every scene had rendered. Now: exit 0, the page written, the sweeps that can be read in
+    its atlas, a note naming each one that cannot; a damaged atlas entry is drawn again."""
+    report = tmp_path / "report"
+    spec = _write(tmp_path, FAST)
+    for name in ("good", "atlas_damaged", "index_damaged"):
+        status, err = _sweep(capsys, spec, "--out", report / name, "--workers", "0", "--quiet")
+        assert status == 0, err
+    for name, text in (("empty", "{}"), ("list", "[1, 2]")):
+        (report / name).mkdir()
+        (report / name / "sweep.json").write_text(text)
+    (report / "atlas_damaged" / "atlas" / "atlas.json").write_text('{"figures": 5}')
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    point = sorted((report / "index_damaged" / "points").glob("*.parquet"))[0]
+    row = pq.read_table(point).to_pylist()[0]
+    pq.write_table(pa.Table.from_pylist([{**row, "index": "zero"}]), point)
+    status = cli.main(["report", SCENE, "--quick", "-q", "--size", "8", "--spp", "1", "-o", str(report)])
+    err = capsys.readouterr().err
+    assert status == 0, err
+    data = json.loads((report / "report.json").read_text())
+    assert sorted(s["directory"] for s in data["atlas"]) == ["atlas_damaged", "good", "index_damaged"]
+    notes = [n for n in data["notes"] if "sweep" in n]
+    assert len(notes) == 2 and any("empty" in n for n in notes) and any("list" in n for n in notes), notes
+    damaged_index = next(s for s in data["atlas"] if s["directory"] == "index_damaged")
+    assert "1 of 2 points are not computed yet (rerun the sweep)." in damaged_index["sentences"]
+    page = (report / "index.html").read_text()
+    assert page.count("hostile: fast-failing points") == 3 and "empty" in page
+    # The sweep itself reads the string index as a damaged file, and computes it again.
+    status, err = _sweep(capsys, spec, "--out", report / "index_damaged", "--workers", "0", "--quiet")
+    assert status == 0 and "1 stored point file(s) damaged" in err and "1 computed (1 failed)" in err

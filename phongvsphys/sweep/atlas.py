@@ -294,24 +294,70 @@ def _sweep_dirs(out_dir) -> list:
     return found
 
 
-def atlas_section(out_dir) -> list:
+def _plain_path(value) -> bool:
+    """Whether ``value`` is a relative path inside the sweep's folder (a link the page can make)."""
+    return (isinstance(value, str) and bool(value) and not os.path.isabs(value)
+            and all(part not in ("", ".", "..") for part in value.replace(os.sep, "/").split("/")))
+
+
+def _valid_entry(entry) -> bool:
+    """Whether ``entry`` (a parsed ``atlas.json``) is what :func:`write_atlas` writes, as far as
+    the report reads it."""
+    def texts(values):
+        return isinstance(values, list) and all(isinstance(v, str) for v in values)
+
+    def count(value):
+        return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+    return (isinstance(entry, dict) and isinstance(entry.get("title"), str) and texts(entry.get("sentences"))
+            and isinstance(entry.get("figures"), list)
+            and all(isinstance(f, dict) and _plain_path(f.get("png")) and _plain_path(f.get("svg"))
+                    and isinstance(f.get("sentence"), str) and isinstance(f.get("caption"), str)
+                    for f in entry["figures"])
+            and _plain_path(entry.get("data")) and isinstance(entry.get("table"), dict)
+            and texts(entry["table"].get("columns")) and isinstance(entry["table"].get("rows"), list)
+            and all(count(entry.get(k)) for k in ("points", "failed", "validation_failed")))
+
+
+def _entry(directory) -> dict:
+    """The atlas entry of the sweep in ``directory``: its ``atlas.json`` if that is whole and
+    newer than the sweep's data, else drawn again (:func:`write_atlas`)."""
+    atlas_json = os.path.join(directory, "atlas", "atlas.json")
+    points_dir = os.path.join(directory, "points")
+    newest = max([os.path.getmtime(os.path.join(directory, MANIFEST))]
+                 + [os.path.getmtime(os.path.join(points_dir, p)) for p in os.listdir(points_dir)]
+                 if os.path.isdir(points_dir) else [0.0])
+    if os.path.isfile(atlas_json) and os.path.getmtime(atlas_json) >= newest:
+        try:
+            with open(atlas_json, encoding="utf-8") as f:
+                entry = json.load(f)
+        except (OSError, UnicodeDecodeError, ValueError):
+            entry = None
+        if _valid_entry(entry):
+            return entry
+    return write_atlas(directory)  # a damaged atlas is the sweep's own output: drawn again
+
+
+def atlas_section(out_dir, notes: list | None = None) -> list:
     """The report's "Atlas" section: one entry per sweep found under ``out_dir`` (the report's
     output folder), as :func:`write_atlas` returns it, with the figures' and data's paths
-    made relative to ``out_dir``. An atlas older than its sweep's data is redrawn."""
+    made relative to ``out_dir``. An atlas older than its sweep's data, or damaged, is
+    redrawn. A sweep that cannot be read (a damaged ``sweep.json``) is left out, with a
+    one-line note appended to ``notes`` (a list; ``None``: the error is raised instead)."""
+    import pyarrow as pa
+
     out_dir = os.path.abspath(os.fspath(out_dir))
     entries = []
     for directory in _sweep_dirs(out_dir):
-        atlas_json = os.path.join(directory, "atlas", "atlas.json")
-        points_dir = os.path.join(directory, "points")
-        newest = max([os.path.getmtime(os.path.join(directory, MANIFEST))]
-                     + [os.path.getmtime(os.path.join(points_dir, p)) for p in os.listdir(points_dir)]
-                     if os.path.isdir(points_dir) else [0.0])
-        if os.path.isfile(atlas_json) and os.path.getmtime(atlas_json) >= newest:
-            with open(atlas_json) as f:
-                entry = json.load(f)
-        else:
-            entry = write_atlas(directory)
         prefix = os.path.relpath(directory, out_dir)
+        try:
+            entry = _entry(directory)
+        except (ValueError, OSError, TypeError, KeyError, pa.ArrowException) as exc:
+            if notes is None:
+                raise
+            notes.append(f"the sweep in {prefix} could not be read: {type(exc).__name__}: "
+                         f"{' '.join(str(exc).split())}"[:500])
+            continue
         for figure in entry["figures"]:
             figure["png"], figure["svg"] = (os.path.normpath(os.path.join(prefix, figure[k])) for k in ("png", "svg"))
         entry["data"] = os.path.normpath(os.path.join(prefix, entry["data"]))
