@@ -365,3 +365,20 @@ def test_15_22_damaged_sweep_data_is_a_note_in_the_report_not_a_failure(tmp_path
     # The sweep itself reads the string index as a damaged file, and computes it again.
     status, err = _sweep(capsys, spec, "--out", report / "index_damaged", "--workers", "0", "--quiet")
     assert status == 0 and "1 stored point file(s) damaged" in err and "1 computed (1 failed)" in err
+
+
+# ---- 32, 33: progress and warnings ------------------------------------------------------
+
+def test_32_progress_on_resume_numbers_from_the_stored_count(tmp_path, capsys):
+    """Item 32: with 1 of 2 points stored, the resumed sweep said "sweep 1/2" for the last
+    point; it is the second of two."""
+    spec = _write(tmp_path)
+    out = tmp_path / "out"
+    status, err = _sweep(capsys, spec, "--out", out, "--workers", "0", "--no-atlas")
+    assert status == 0 and [line.split(":")[0] for line in err.splitlines() if line.startswith("sweep ")] == [
+        "sweep 1/2", "sweep 2/2"], err
+    os.remove(sorted((out / "points").glob("*.parquet"))[1])
+    status, err = _sweep(capsys, spec, "--out", out, "--workers", "0", "--no-atlas")
+    lines = [line for line in err.splitlines() if line.startswith("sweep ")]
+    assert status == 0 and len(lines) == 1 and lines[0].startswith("sweep 2/2: point "), err
+    assert "remaining 0" in lines[0]

@@ -222,7 +222,8 @@ def _run_on_dask(spec, todo, variant, workers, scheduler, client, finished) -> i
 def progress_printer(total: int, stream=None):
     """A context manager yielding a ``progress`` callable for :func:`run_sweep`: a rich bar
     (done / failed / remaining / rate) when ``stream`` (default stderr) is a terminal,
-    otherwise one line per point."""
+    otherwise one line per point. ``total``: the spec's points, stored ones included; a
+    point is numbered ``total - remaining`` (a resumed sweep goes on from the stored count)."""
     import contextlib
 
     stream = sys.stderr if stream is None else stream
@@ -244,14 +245,14 @@ def progress_printer(total: int, stream=None):
                 task = bar.add_task("sweep", total=total, failed=0, remaining=total, rate="")
 
                 def step(record, done, failed, remaining, rate):
-                    bar.update(task, completed=done, failed=failed, remaining=remaining,
+                    bar.update(task, completed=total - remaining, failed=failed, remaining=remaining,
                                rate=f"{rate:.2f} points/s" if rate else "")
                 yield step
             return
 
         def line(record, done, failed, remaining, rate):
             rate_text = f"{rate:.3f} points/s" if rate else "-"
-            print(f"sweep {done}/{total}: {label(record)} (failed {failed}, remaining {remaining}, {rate_text})",
+            print(f"sweep {total - remaining}/{total}: {label(record)} (failed {failed}, remaining {remaining}, {rate_text})",
                   file=stream, flush=True)
         yield line
 
