@@ -382,3 +382,22 @@ def test_32_progress_on_resume_numbers_from_the_stored_count(tmp_path, capsys):
     lines = [line for line in err.splitlines() if line.startswith("sweep ")]
     assert status == 0 and len(lines) == 1 and lines[0].startswith("sweep 2/2: point "), err
     assert "remaining 0" in lines[0]
+
+
+def test_33_a_sobol_sample_of_six_points_leaks_no_scipy_warning(tmp_path, capsys):
+    """Item 33: a non-power-of-two Sobol sample printed SciPy's ``UserWarning`` with its
+    source line. Now no warning escapes; the command says it in one line of its own."""
+    import warnings
+
+    from phongvsphys.sweep import parse_spec
+
+    text = FAST.replace("[axes]", '[sampling]\nmethod = "sobol"\npoints = 6\n[axes]').replace(
+        "view_elevation = [10.0, 60.0]", "view_elevation = {min = 10, max = 60}")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # any warning fails the test
+        assert len(parse_spec(text, "sobol.toml").points()) == 6
+    status, err = _sweep(capsys, _write(tmp_path, text), "--out", tmp_path / "out", "--workers", "0", "--quiet",
+                         "--no-atlas")
+    assert status == 0 and "Warning" not in err and "warn" not in err, err
+    notes = [line for line in err.splitlines() if "power of two" in line]
+    assert len(notes) == 1 and "sampling.points" in notes[0]

@@ -51,6 +51,8 @@ def register(app: typer.Typer) -> None:
         check_sweep_folder(out)
         total = len(parsed.points(quick=quick))
         typer.echo(f"phongvsphys sweep: {parsed.title}: {total} point(s) -> {out}", err=True)
+        if parsed.unbalanced:
+            typer.echo(f"note: {parsed.unbalanced}", err=True)
         options = dict(workers=workers, scheduler=scheduler, variant=variant, quick=quick, retry_failed=retry_failed,
                        notice=lambda line: typer.echo(line, err=True))
         if quiet:

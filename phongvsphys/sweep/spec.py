@@ -35,6 +35,7 @@ import json
 import math
 import os
 import tomllib
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -87,6 +88,16 @@ class Spec:
     grid_values: dict = field(default_factory=dict)
 
     @property
+    def unbalanced(self) -> str | None:
+        """Why the sample is not as even as it could be (a Sobol sample whose size is not a
+        power of two), in one line; ``None`` if it is."""
+        if self.method == "sobol" and self.count & (self.count - 1):
+            return (f"sampling.points = {self.count} is not a power of two: a Sobol sample is balanced "
+                    f"(as even as it can be) at powers of two, e.g. {1 << (self.count.bit_length() - 1)} "
+                    f"or {1 << self.count.bit_length()}")
+        return None
+
+    @property
     def axis_names(self) -> tuple:
         """The varied parameters, in the spec's order."""
         return tuple(self.axes)
@@ -127,7 +138,11 @@ class Spec:
         if not axes:
             return [{}]
         engine = (qmc.Sobol if self.method == "sobol" else qmc.Halton)(d=len(axes), scramble=True, seed=self.seed)
-        unit = engine.random(self.count)
+        with warnings.catch_warnings():
+            # SciPy warns, with its source line, that a Sobol sample is balanced only at a power
+            # of two; the command says so in one line of its own (see :attr:`Spec.unbalanced`).
+            warnings.filterwarnings("ignore", message="The balance properties of Sobol", category=UserWarning)
+            unit = engine.random(self.count)
         rows = []
         for u in unit:
             row = {}
