@@ -401,3 +401,109 @@ def test_33_a_sobol_sample_of_six_points_leaks_no_scipy_warning(tmp_path, capsys
     assert status == 0 and "Warning" not in err and "warn" not in err, err
     notes = [line for line in err.splitlines() if "power of two" in line]
     assert len(notes) == 1 and "sampling.points" in notes[0]
+
+
+# ---- 8, 10, 17, 39: a scheduler that is not one, or has no workers ----------------------
+
+import contextlib  # noqa: E402
+import socket  # noqa: E402
+import threading  # noqa: E402
+import time  # noqa: E402
+
+
+@contextlib.contextmanager
+def _fake_server(kind):
+    """A server on 127.0.0.1 that is no Dask scheduler, stopped on exit; yields its address.
+    ``kind``: "silent" (accepts, says nothing), "http" (answers only an HTTP request),
+    "ssh" (sends an SSH banner first, as sshd does), "closed" (a port nobody listens on)."""
+    if kind == "closed":
+        with socket.socket() as probe:
+            probe.bind(("127.0.0.1", 0))
+            port = probe.getsockname()[1]
+        yield f"tcp://127.0.0.1:{port}"  # closed again: connecting is refused
+        return
+    if kind == "http":
+        import http.server
+
+        server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), http.server.SimpleHTTPRequestHandler)
+        thread = threading.Thread(target=server.serve_forever, daemon=True)
+        thread.start()
+        try:
+            yield f"tcp://127.0.0.1:{server.server_address[1]}"
+        finally:
+            server.shutdown()
+            server.server_close()
+        return
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen(8)
+    listener.settimeout(0.2)
+    stop, accepted = threading.Event(), []
+
+    def serve():
+        while not stop.is_set():
+            try:
+                connection, _ = listener.accept()
+            except OSError:
+                continue
+            accepted.append(connection)
+            if kind == "ssh":
+                with contextlib.suppress(OSError):
+                    connection.sendall(b"SSH-2.0-OpenSSH_9.2\r\n")
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    try:
+        yield f"tcp://127.0.0.1:{listener.getsockname()[1]}"
+    finally:
+        stop.set()
+        thread.join(5)
+        for connection in accepted:
+            connection.close()
+        listener.close()
+
+
+@pytest.mark.parametrize("kind, says", [("silent", "did not answer"), ("http", "did not answer"),
+                                        ("ssh", "not a Dask scheduler"), ("closed", "refused")])
+def test_8_17_39_a_scheduler_address_that_is_no_scheduler_fails_in_bounded_time(tmp_path, capsys, monkeypatch,
+                                                                                kind, says):
+    """Items 8, 17, 39: a port that accepts and stays silent, or an HTTP server, hung past
+    120 s; an SSH server's banner made Dask try to allocate 2.82 EiB (a MemoryError
+    traceback); a refused port took the full 20 s. Now the handshake is checked first,
+    bounded (here 1 s): one line, exit 2, nothing written; a refused port fails at once."""
+    from phongvsphys.sweep import runner
+
+    monkeypatch.setattr(runner, "CONNECT_TIMEOUT", 1.0, raising=False)
+    with _fake_server(kind) as address:
+        started = time.monotonic()
+        status, err = _sweep(capsys, _write(tmp_path), "--out", tmp_path / "out", "--scheduler", address)
+        seconds = time.monotonic() - started
+    assert status == 2, err
+    _one_error_line(err, address, says)
+    assert "MemoryError" not in err
+    assert seconds < (5 if kind == "closed" else 30), seconds
+    assert not (tmp_path / "out").exists()
+
+
+def test_10_a_scheduler_without_workers_is_said_after_a_timeout_and_stored_points_kept(tmp_path, capsys):
+    """Item 10: a scheduler with no workers made the sweep wait forever, silently. Now, after
+    ``--wait-for-workers`` seconds with no worker, one line and a non-zero exit; the points
+    stored before are kept."""
+    from distributed import LocalCluster
+
+    spec = _write(tmp_path)
+    out = tmp_path / "out"
+    status, err = _sweep(capsys, spec, "--out", out, "--workers", "0", "--quiet", "--no-atlas")
+    assert status == 0, err
+    kept = sorted((out / "points").glob("*.parquet"))
+    os.remove(kept.pop())
+    before = _snapshot(out / "points")
+    with LocalCluster(n_workers=0, processes=True, dashboard_address=None) as cluster:  # tcp://
+        started = time.monotonic()
+        status, err = _sweep(capsys, spec, "--out", out, "--scheduler", cluster.scheduler_address, "--quiet",
+                             "--wait-for-workers", "2")
+        seconds = time.monotonic() - started
+    assert status not in (0, None), err
+    _one_error_line(err, "no worker", cluster.scheduler_address)
+    assert seconds < 30, seconds
+    assert _snapshot(out / "points") == before

@@ -26,6 +26,9 @@ def register(app: typer.Typer) -> None:
         quick: bool = typer.Option(False, "--quick", help="Every point at 16 x 16 px, 4 spp (a smoke test)."),
         atlas: bool = typer.Option(True, "--atlas/--no-atlas", help="Draw the atlas when the points are done."),
         quiet: bool = typer.Option(False, "--quiet", help="No progress output."),
+        wait_for_workers: float = typer.Option(120.0, "--wait-for-workers", min=0.0, max=1e6,
+                                               help="Seconds to wait while the cluster has no worker, then stop "
+                                                    "(stored points are kept)."),
         retry_failed: bool = typer.Option(False, "--retry-failed",
                                           help="Compute again the points stored as failed (e.g. by a run in a "
                                                "variant that could not render)."),
@@ -54,7 +57,7 @@ def register(app: typer.Typer) -> None:
         if parsed.unbalanced:
             typer.echo(f"note: {parsed.unbalanced}", err=True)
         options = dict(workers=workers, scheduler=scheduler, variant=variant, quick=quick, retry_failed=retry_failed,
-                       notice=lambda line: typer.echo(line, err=True))
+                       wait_for_workers=wait_for_workers, notice=lambda line: typer.echo(line, err=True))
         if quiet:
             result = run_sweep(parsed, out, **options)
         else:

@@ -16,7 +16,10 @@ point's key, and records are stored under it: every point ends in the dataset ex
 
 from __future__ import annotations
 
+import logging
 import os
+import socket
+import struct
 import sys
 import time
 from dataclasses import dataclass
@@ -27,6 +30,18 @@ from .store import PointStore, check_sweep_folder
 
 #: Re-runs of a task whose code raised (a worker's death is counted by the scheduler instead).
 RETRIES = 2
+#: Seconds to connect to a ``--scheduler`` and receive its handshake (Dask's own connection
+#: too), and to wait for one answer of the scheduler while the sweep runs.
+CONNECT_TIMEOUT = 10.0
+#: The largest first message taken for a Dask scheduler's handshake (a few hundred bytes):
+#: a server that sends anything else first (an SSH banner) is no Dask scheduler.
+MAX_HANDSHAKE_BYTES = 1 << 20
+#: Default seconds a sweep waits while its cluster has no worker, before it gives up.
+WAIT_FOR_WORKERS = 120.0
+#: Seconds the scheduler may be unreachable in the middle of a sweep before it gives up.
+LOST_TIMEOUT = 30.0
+#: Seconds between two looks at the cluster while no point arrives.
+POLL_SECONDS = 1.0
 
 
 @dataclass
@@ -94,7 +109,7 @@ def _listed(keys) -> str:
 
 def run_sweep(spec: Spec, out_dir, *, workers: int | None = None, scheduler: str | None = None,
               variant: str | None = None, quick: bool = False, progress=None, client=None,
-              retry_failed: bool = False, notice=None) -> SweepRun:
+              retry_failed: bool = False, notice=None, wait_for_workers: float = WAIT_FOR_WORKERS) -> SweepRun:
     """Compute and store every point of ``spec`` that ``out_dir`` does not hold yet.
 
     Parameters: ``spec`` (:class:`~phongvsphys.sweep.spec.Spec`); ``out_dir``, the dataset's
@@ -109,7 +124,10 @@ def run_sweep(spec: Spec, out_dir, *, workers: int | None = None, scheduler: str
     processes: a script that calls this with ``workers`` > 0 needs Python's
     ``if __name__ == "__main__":`` guard (the ``phongvsphys`` command has it);
     ``retry_failed``, compute again the points stored as failed; ``notice``, a callable
-    receiving a one-line message (stored files found damaged, computed again).
+    receiving a one-line message (stored files found damaged, computed again);
+    ``wait_for_workers``, seconds a cluster may have no worker before the sweep gives up
+    (``TimeoutError``; a scheduler unreachable for :data:`LOST_TIMEOUT` s: ``ConnectionError``;
+    either way what was stored stays).
     """
     check_sweep_folder(out_dir)  # before any work: a folder of the user's is never written
     check_variant(variant)
@@ -146,12 +164,69 @@ def run_sweep(spec: Spec, out_dir, *, workers: int | None = None, scheduler: str
         for task in _tasks(spec, todo, variant, threads):
             finished(run_point(task))
     elif todo:
-        used = _run_on_dask(spec, todo, variant, workers, scheduler, client, finished)
+        used = _run_on_dask(spec, todo, variant, workers, scheduler, client, finished, wait_for_workers)
     if not todo and stored:
         store.write_manifest(manifest(spec, points, quick))
     return SweepRun(points=len(points), skipped=len(points) - len(todo), computed=counts["done"],
                     failed=counts["failed"], seconds=time.perf_counter() - started, workers=used,
                     directory=store.directory, damaged=len(damaged), retried=len(retried))
+
+
+def _receive(connection, count: int, deadline: float) -> bytes:
+    """Exactly ``count`` bytes from ``connection`` before ``deadline`` (``time.monotonic``);
+    ``socket.timeout`` after it, ``EOFError`` if the peer closes first."""
+    data = bytearray()
+    while len(data) < count:
+        connection.settimeout(max(0.01, deadline - time.monotonic()))
+        chunk = connection.recv(min(count - len(data), 1 << 16))
+        if not chunk:
+            raise EOFError
+        data += chunk
+    return bytes(data)
+
+
+def check_scheduler(address: str, timeout: float | None = None) -> None:
+    """A one-line ``ConnectionError`` unless the server at ``address`` (``tcp://HOST:PORT``)
+    answers as a Dask scheduler within ``timeout`` seconds (default :data:`CONNECT_TIMEOUT`).
+
+    Dask's own connection trusts the first 8 bytes it reads as a message's length: a server
+    that sends something else first (an SSH banner) makes it allocate exabytes, and one that
+    accepts and stays silent (an HTTP server) makes it wait for minutes. A scheduler sends its
+    handshake as soon as it accepts; here it is read, bounded in time and size, and dropped.
+    Other protocols than ``tcp`` (``tls://``, ``ucx://``) are left to Dask.
+    """
+    timeout = CONNECT_TIMEOUT if timeout is None else timeout
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    if scheme != "tcp":
+        return
+    host, _, port = rest.rpartition(":")
+    host = host.strip("[]")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ConnectionError(f"--scheduler {address}: give the scheduler's address as tcp://HOST:PORT")
+    deadline = time.monotonic() + timeout
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout) as connection:
+            (size,) = struct.unpack("Q", _receive(connection, 8, deadline))  # Dask's length prefix
+            if not 0 < size <= MAX_HANDSHAKE_BYTES:
+                raise ValueError
+            from distributed.protocol.utils import unpack_frames
+
+            frames, _ = unpack_frames(_receive(connection, size, deadline), partial=True)
+            if not frames:
+                raise ValueError
+    except ConnectionRefusedError:
+        raise ConnectionError(f"--scheduler {address}: cannot connect (connection refused: no scheduler "
+                              f"listens there)") from None
+    except (socket.timeout, TimeoutError):
+        raise ConnectionError(f"--scheduler {address}: did not answer as a Dask scheduler within "
+                              f"{timeout:g} s") from None
+    except (ValueError, EOFError, struct.error):
+        raise ConnectionError(f"--scheduler {address}: not a Dask scheduler (it answered something else "
+                              f"than Dask's handshake)") from None
+    except OSError as exc:
+        raise ConnectionError(f"--scheduler {address}: cannot connect ({' '.join(str(exc).split())})") from None
 
 
 def _connect(workers, scheduler):
@@ -160,17 +235,75 @@ def _connect(workers, scheduler):
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
+        check_scheduler(scheduler)
         try:
-            return Client(scheduler, timeout="20s"), False
+            return Client(scheduler, timeout=f"{CONNECT_TIMEOUT:g}s"), False
         except (OSError, TimeoutError) as exc:
-            raise ValueError(f"--scheduler {scheduler}: cannot connect ({' '.join(str(exc).split())})") from None
+            raise ConnectionError(f"--scheduler {scheduler}: cannot connect ({' '.join(str(exc).split())})") from None
     workers = default_workers() if workers is None else workers
     # ":0": the dashboard on a free port (the default 8787 may be another cluster's).
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0")
     return Client(cluster), True
 
 
-def _run_on_dask(spec, todo, variant, workers, scheduler, client, finished) -> int:
+class _Watch:
+    """Looks at the cluster while no point arrives: a one-line error once it has had no
+    worker for ``wait_for_workers`` seconds (``TimeoutError``), or its scheduler has been
+    unreachable for :data:`LOST_TIMEOUT` seconds (``ConnectionError``). Parameters:
+    ``client``, ``label`` (the scheduler's address, for the message), ``wait_for_workers``."""
+
+    def __init__(self, client, label: str, wait_for_workers: float):
+        self.client, self.label, self.wait = client, label, wait_for_workers
+        self.last_look = self.idle_since = self.lost_since = None
+
+    def arrived(self) -> None:
+        """A point arrived: the cluster works."""
+        self.idle_since = self.lost_since = None
+
+    def look(self) -> None:
+        now = time.monotonic()
+        if self.last_look is not None and now - self.last_look < POLL_SECONDS:
+            return
+        self.last_look = now
+        try:
+            workers = len(self.client.nthreads(callback_timeout=CONNECT_TIMEOUT)) \
+                if self.client.status == "running" else None
+        except Exception:  # noqa: BLE001 - any failure to get an answer: unreachable, timed
+            workers = None
+        now = time.monotonic()
+        kept = "the points stored so far are kept: rerun the sweep to go on"
+        if workers is None:
+            self.lost_since = self.lost_since or now
+            if now - self.lost_since >= LOST_TIMEOUT:
+                raise ConnectionError(f"--scheduler {self.label}: lost the scheduler (no answer for "
+                                      f"{LOST_TIMEOUT:g} s); {kept}")
+            return
+        self.lost_since = None
+        if workers:
+            self.idle_since = None
+            return
+        self.idle_since = self.idle_since or now
+        if now - self.idle_since >= self.wait:
+            raise TimeoutError(f"--scheduler {self.label}: no worker for {self.wait:g} s (start one with "
+                               f"'dask worker {self.label}', or wait longer with --wait-for-workers); {kept}")
+
+
+def _arrivals(pending, watch: _Watch):
+    """The futures of ``pending`` (``distributed.as_completed``) as they complete, looking at
+    the cluster with ``watch`` while none does (a plain ``for`` over ``pending`` would wait
+    forever on a cluster without workers or a dead scheduler)."""
+    while not pending.is_empty():
+        if pending.has_ready():
+            for future in pending.next_batch(block=False):
+                watch.arrived()
+                yield future
+            continue
+        watch.look()
+        time.sleep(0.05)
+
+
+def _run_on_dask(spec, todo, variant, workers, scheduler, client, finished,
+                 wait_for_workers: float = WAIT_FOR_WORKERS) -> int:
     """Submit ``todo`` to a Dask cluster and hand each record to ``finished``; the number of
     worker processes the cluster had."""
     from distributed import as_completed
@@ -189,7 +322,8 @@ def _run_on_dask(spec, todo, variant, workers, scheduler, client, finished) -> i
         by_future = dict(zip(futures, tasks))
         attempts = {task["key"]: 0 for task in tasks}
         pending = as_completed(futures)
-        for future in pending:
+        watch = _Watch(client, scheduler or "the local cluster", wait_for_workers)
+        for future in _arrivals(pending, watch):
             task = by_future.pop(future)
             try:
                 record = future.result()
