@@ -507,3 +507,115 @@ def test_10_a_scheduler_without_workers_is_said_after_a_timeout_and_stored_point
     _one_error_line(err, "no worker", cluster.scheduler_address)
     assert seconds < 30, seconds
     assert _snapshot(out / "points") == before
+
+
+# ---- 9: the scheduler dies in the middle of a sweep -------------------------------------
+
+def _start(args, log):
+    import subprocess
+    import sys
+
+    return subprocess.Popen([sys.executable, "-m", *args], stdout=log, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+
+
+def _stop(process):
+    import signal
+
+    if process.poll() is None:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(process.pid, signal.SIGKILL)
+    process.wait(10)
+
+
+def test_9_a_scheduler_that_dies_mid_sweep_ends_it_in_bounded_time(tmp_path, monkeypatch, caplog):
+    """Item 9: with its scheduler killed (SIGKILL) after the first point was stored, the
+    sweep never exited. Now it stops within the lost-scheduler timeout (here 3 s; the test
+    allows 90) with one line (not Dask's own "Failed to reconnect" error beside it), and
+    the points stored before are kept."""
+    import logging
+    import signal
+
+    from phongvsphys.sweep import load_spec, runner
+
+    monkeypatch.setattr(runner, "LOST_TIMEOUT", 3.0, raising=False)
+    monkeypatch.setattr(runner, "CONNECT_TIMEOUT", 2.0, raising=False)
+    spec = load_spec(_write(tmp_path, TWO.replace("view_elevation = [10.0, 60.0]",
+                                                  "view_elevation = [10.0, 25.0, 40.0, 55.0, 70.0, 85.0]")))
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    log = open(tmp_path / "cluster.log", "wb")
+    scheduler = _start(["distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", str(port),
+                        "--no-dashboard"], log)
+    worker = None
+    try:
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:  # until the scheduler listens
+            with contextlib.suppress(OSError), socket.create_connection(("127.0.0.1", port), timeout=1.0):
+                break
+            time.sleep(0.2)
+        worker = _start(["distributed.cli.dask_worker", address, "--nthreads", "1", "--nworkers", "1",
+                         "--no-dashboard", "--death-timeout", "5"], log)
+        stored = []
+
+        def kill_the_scheduler(record, done, failed, remaining, rate):
+            stored.append(record["key"])
+            if done == 1:
+                os.kill(scheduler.pid, signal.SIGKILL)
+
+        started = time.monotonic()
+        with pytest.raises(ConnectionError) as info:
+            runner.run_sweep(spec, tmp_path / "out", scheduler=address, variant="llvm_ad_rgb",
+                             progress=kill_the_scheduler)
+        seconds = time.monotonic() - started
+    finally:
+        _stop(scheduler)
+        if worker is not None:
+            _stop(worker)
+        log.close()
+    message = str(info.value)
+    assert "\n" not in message and address in message and "lost the scheduler" in message
+    assert not [r for r in caplog.records if r.name.startswith("distributed.client") and r.levelno >= logging.ERROR]
+    assert seconds < 90, seconds
+    assert stored and PointStore(tmp_path / "out").keys() == set(stored)
+    # No point is stored as failed for the scheduler's death: a rerun computes the rest.
+    assert [r["status"] for r in PointStore(tmp_path / "out").table().to_pylist()] == ["ok"] * len(stored)
+
+
+# ---- 31: Ctrl-C in a local-cluster sweep ------------------------------------------------
+
+def test_31_interrupting_a_local_cluster_sweep_prints_one_line(tmp_path):
+    """Item 31: Ctrl-C (SIGINT) in a sweep on local workers printed Dask's ``CancelledError``
+    warning beside ``phongvsphys: interrupted``. Now that one line only, exit 130; the
+    points stored are kept."""
+    import signal
+    import subprocess
+    import sys
+
+    spec = _write(tmp_path, TWO.replace("view_elevation = [10.0, 60.0]",
+                                        "view_elevation = [10.0, 25.0, 40.0, 55.0, 70.0, 85.0]"))
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env = {**os.environ, "PYTHONPATH": root}
+    process = subprocess.Popen([sys.executable, "-m", "phongvsphys.cli", "sweep", str(spec), "--out",
+                                str(tmp_path / "out"), "--workers", "1", "--variant", "llvm_ad_rgb"],
+                               stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, env=env)
+    try:
+        head = []
+        for line in process.stderr:
+            head.append(line)
+            if line.startswith("sweep 1/6"):
+                process.send_signal(signal.SIGINT)
+                break
+        rest = process.stderr.read()
+        status = process.wait(60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    assert head and head[-1].startswith("sweep 1/6"), "".join(head)
+    assert status == 130, "".join(head) + rest
+    after = [line for line in rest.splitlines() if not line.startswith("sweep ")]  # points that landed meanwhile
+    assert after == ["phongvsphys: interrupted"], rest
+    assert len(PointStore(tmp_path / "out").keys()) >= 1

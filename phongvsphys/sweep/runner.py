@@ -242,7 +242,10 @@ def _connect(workers, scheduler):
             raise ConnectionError(f"--scheduler {scheduler}: cannot connect ({' '.join(str(exc).split())})") from None
     workers = default_workers() if workers is None else workers
     # ":0": the dashboard on a free port (the default 8787 may be another cluster's).
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0")
+    # silence_logs: the workers' warnings below ERROR are Dask's own, not the sweep's (an
+    # interrupted sweep closes its workers in the middle of a point: a CancelledError warning).
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
+                           silence_logs=logging.ERROR)
     return Client(cluster), True
 
 
@@ -255,6 +258,20 @@ class _Watch:
     def __init__(self, client, label: str, wait_for_workers: float):
         self.client, self.label, self.wait = client, label, wait_for_workers
         self.last_look = self.idle_since = self.lost_since = None
+
+    def lost(self) -> ConnectionError:
+        """The error that ends a sweep whose scheduler is gone."""
+        return ConnectionError(f"--scheduler {self.label}: lost the scheduler (no answer for {LOST_TIMEOUT:g} s); "
+                               f"the points stored so far are kept: rerun the sweep to go on")
+
+    def until_connected(self) -> None:
+        """Return once the client is connected; raise :meth:`lost` if it closed, or does not
+        reconnect within :data:`LOST_TIMEOUT` seconds."""
+        deadline = time.monotonic() + LOST_TIMEOUT
+        while self.client.status != "running":
+            if self.client.status in ("closing", "closed") or time.monotonic() > deadline:
+                raise self.lost()
+            time.sleep(0.1)
 
     def arrived(self) -> None:
         """A point arrived: the cluster works."""
@@ -274,9 +291,8 @@ class _Watch:
         kept = "the points stored so far are kept: rerun the sweep to go on"
         if workers is None:
             self.lost_since = self.lost_since or now
-            if now - self.lost_since >= LOST_TIMEOUT:
-                raise ConnectionError(f"--scheduler {self.label}: lost the scheduler (no answer for "
-                                      f"{LOST_TIMEOUT:g} s); {kept}")
+            if now - self.lost_since >= LOST_TIMEOUT or self.client.status in ("closing", "closed"):
+                raise self.lost()
             return
         self.lost_since = None
         if workers:
@@ -306,6 +322,20 @@ def _run_on_dask(spec, todo, variant, workers, scheduler, client, finished,
                  wait_for_workers: float = WAIT_FOR_WORKERS) -> int:
     """Submit ``todo`` to a Dask cluster and hand each record to ``finished``; the number of
     worker processes the cluster had."""
+    import distributed  # noqa: F401 - first: importing it sets its loggers' levels from Dask's config
+
+    # The client's own reconnection errors (a scheduler gone) are said by the sweep in one line.
+    client_log = logging.getLogger("distributed.client")
+    level = client_log.level
+    client_log.setLevel(logging.CRITICAL)
+    try:
+        return _submit_all(spec, todo, variant, workers, scheduler, client, finished, wait_for_workers)
+    finally:
+        client_log.setLevel(level)
+
+
+def _submit_all(spec, todo, variant, workers, scheduler, client, finished, wait_for_workers) -> int:
+    """:func:`_run_on_dask`'s work (the same parameters)."""
     from distributed import as_completed
 
     own = client is None
@@ -326,16 +356,22 @@ def _run_on_dask(spec, todo, variant, workers, scheduler, client, finished,
         for future in _arrivals(pending, watch):
             task = by_future.pop(future)
             try:
-                record = future.result()
+                record = future.result(timeout=LOST_TIMEOUT)  # a record is small: no answer is a lost scheduler
             except Exception as exc:  # noqa: BLE001 - sorted below
                 # A point's own error comes back as a failed record (run_point catches it). What
                 # reaches here is the cluster's: KilledWorker (the point killed every worker it
                 # met: a failure of the point, stored), or a fault of the client's connection,
-                # which says nothing about the point: submitted again, as Dask's retries would.
+                # which says nothing about the point: submitted again, as Dask's retries would,
+                # once the client is connected (a scheduler that is gone ends the sweep, and no
+                # point is stored as failed for it).
                 attempts[task["key"]] += 1
                 if type(exc).__name__ != "KilledWorker" and attempts[task["key"]] <= RETRIES:
-                    again = client.submit(run_point, task, pure=False, retries=RETRIES,
-                                          key=f"phongvsphys-point-{task['key']}-again{attempts[task['key']]}")
+                    watch.until_connected()
+                    try:
+                        again = client.submit(run_point, task, pure=False, retries=RETRIES,
+                                              key=f"phongvsphys-point-{task['key']}-again{attempts[task['key']]}")
+                    except Exception:  # noqa: BLE001 - a client closed meanwhile: the scheduler is gone
+                        raise watch.lost() from None
                     by_future[again] = task
                     pending.add(again)
                     future.release()
