@@ -6,8 +6,12 @@ are 16 x 16 px at 4 spp; where only the folder handling matters, the points fail
 rendering (Mitsuba has no measured conductor ``Xx``), which takes a fraction of a second.
 """
 
+import contextlib
 import json
 import os
+import socket
+import threading
+import time
 
 import phongvsphys  # noqa: F401  (first: libLLVM choice)
 
@@ -404,12 +408,6 @@ def test_33_a_sobol_sample_of_six_points_leaks_no_scipy_warning(tmp_path, capsys
 
 
 # ---- 8, 10, 17, 39: a scheduler that is not one, or has no workers ----------------------
-
-import contextlib  # noqa: E402
-import socket  # noqa: E402
-import threading  # noqa: E402
-import time  # noqa: E402
-
 
 @contextlib.contextmanager
 def _fake_server(kind):

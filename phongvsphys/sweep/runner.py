@@ -253,15 +253,17 @@ class _Watch:
     """Looks at the cluster while no point arrives: a one-line error once it has had no
     worker for ``wait_for_workers`` seconds (``TimeoutError``), or its scheduler has been
     unreachable for :data:`LOST_TIMEOUT` seconds (``ConnectionError``). Parameters:
-    ``client``, ``label`` (the scheduler's address, for the message), ``wait_for_workers``."""
+    ``client``, ``scheduler`` (the ``--scheduler`` address, for the message; ``None``: a
+    cluster of the sweep's own, or the caller's client), ``wait_for_workers``."""
 
-    def __init__(self, client, label: str, wait_for_workers: float):
-        self.client, self.label, self.wait = client, label, wait_for_workers
+    def __init__(self, client, scheduler: str | None, wait_for_workers: float):
+        self.client, self.scheduler, self.wait = client, scheduler, wait_for_workers
+        self.label = f"--scheduler {scheduler}" if scheduler else "the sweep's cluster"
         self.last_look = self.idle_since = self.lost_since = None
 
     def lost(self) -> ConnectionError:
         """The error that ends a sweep whose scheduler is gone."""
-        return ConnectionError(f"--scheduler {self.label}: lost the scheduler (no answer for {LOST_TIMEOUT:g} s); "
+        return ConnectionError(f"{self.label}: lost the scheduler (no answer for {LOST_TIMEOUT:g} s); "
                                f"the points stored so far are kept: rerun the sweep to go on")
 
     def until_connected(self) -> None:
@@ -300,8 +302,9 @@ class _Watch:
             return
         self.idle_since = self.idle_since or now
         if now - self.idle_since >= self.wait:
-            raise TimeoutError(f"--scheduler {self.label}: no worker for {self.wait:g} s (start one with "
-                               f"'dask worker {self.label}', or wait longer with --wait-for-workers); {kept}")
+            start = f"start one with 'dask worker {self.scheduler}', or " if self.scheduler else ""
+            raise TimeoutError(f"{self.label}: no worker for {self.wait:g} s ({start}wait longer with "
+                               f"--wait-for-workers); {kept}")
 
 
 def _arrivals(pending, watch: _Watch):
@@ -352,7 +355,7 @@ def _submit_all(spec, todo, variant, workers, scheduler, client, finished, wait_
         by_future = dict(zip(futures, tasks))
         attempts = {task["key"]: 0 for task in tasks}
         pending = as_completed(futures)
-        watch = _Watch(client, scheduler or "the local cluster", wait_for_workers)
+        watch = _Watch(client, scheduler, wait_for_workers)
         for future in _arrivals(pending, watch):
             task = by_future.pop(future)
             try:
@@ -422,8 +425,8 @@ def progress_printer(total: int, stream=None):
 
         def line(record, done, failed, remaining, rate):
             rate_text = f"{rate:.3f} points/s" if rate else "-"
-            print(f"sweep {total - remaining}/{total}: {label(record)} (failed {failed}, remaining {remaining}, {rate_text})",
-                  file=stream, flush=True)
+            print(f"sweep {total - remaining}/{total}: {label(record)} (failed {failed}, remaining {remaining}, "
+                  f"{rate_text})", file=stream, flush=True)
         yield line
 
     return manager()
