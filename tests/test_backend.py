@@ -67,6 +67,7 @@ def test_probe_verdicts_match_drjit_requirements():
             assert ok is False, lib
 
 
+@pytest.mark.slow
 def test_bad_user_libllvm_falls_back_to_scalar_with_warning(tmp_path):
     bogus = tmp_path / "libLLVM-15.so"
     bogus.write_bytes(b"not a library")
@@ -105,6 +106,7 @@ def test_aborting_libllvm_is_never_loaded():
     assert "LLVM ERROR" not in proc.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.needs_new_llvm
 def test_automatic_choice_skips_aborting_default(tmp_path):
     """Without DRJIT_LIBLLVM_PATH the package finds a working libLLVM and renders in llvm_ad_rgb."""

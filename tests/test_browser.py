@@ -17,7 +17,7 @@ from phongvsphys.report import QUICK_SIZE, QUICK_SPP, build_report
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = [str(ROOT / "scenes" / "phong_spheres.xml"), str(ROOT / "scenes" / "lecture_point.xml")]
-pytestmark = pytest.mark.needs_browser  # conftest: skipped, with the reason, without Chromium
+pytestmark = [pytest.mark.needs_browser, pytest.mark.slow]  # conftest: skipped, with the reason, without Chromium
 
 
 def _binaries():
@@ -68,6 +68,7 @@ def pixels(png: bytes) -> np.ndarray:
         return np.asarray(mi.Bitmap(f.name)).astype(np.float64)
 
 
+@pytest.mark.slow
 def test_no_console_errors(page):
     driver, _ = page
     driver.refresh()
@@ -85,6 +86,7 @@ def test_every_image_loaded(page):
     assert [src for src, width in sizes if not width > 0] == []
 
 
+@pytest.mark.slow
 def test_comparison_controls_change_what_is_shown(page):
     from selenium.webdriver.support.ui import Select
 
@@ -117,6 +119,7 @@ def test_comparison_controls_change_what_is_shown(page):
     wait_for_images(driver)
 
 
+@pytest.mark.slow
 def test_screenshot_is_not_blank(page):
     driver, out = page
     shot = driver.get_screenshot_as_png()

@@ -51,6 +51,7 @@ def test_shapley_values_are_efficient_symmetric_and_give_null_players_zero():
     assert sym["x"] == pytest.approx(sym["y"]) == pytest.approx(2.0)
 
 
+@pytest.mark.slow
 def test_budget_shares_add_up_and_unused_factors_get_zero():
     """phong_spheres: a point light and a constant environment, no area or spot light and a
     convex scene. ``light_shapes`` changes nothing there, so its share is exactly zero; the
@@ -75,6 +76,7 @@ def test_a_scene_whose_steps_change_nothing_gives_zero_shares():
 
 # ---- One cause per step -----------------------------------------------------------------
 
+@pytest.mark.slow
 def test_convex_diffuse_unshadowed_scene_under_a_point_light_changes_nothing_after_the_units():
     """A lone diffuse sphere under a point light, no environment: nothing can shadow, occlude,
     or interreflect, and the light has no shape. So from ``shadows`` to ``indirect`` every step
@@ -108,6 +110,7 @@ def test_each_hack_step_changes_only_its_factor():
         np.testing.assert_allclose(result.step(name).image, alone, rtol=1e-5, atol=1e-7)
 
 
+@pytest.mark.slow
 def test_same_seed_same_numbers_and_another_seed_other_noise():
     path = SCENES[[os.path.basename(s) for s in SCENES].index("lecture_area.xml")]
     a = phongvsphys.budget(path, size=16, spp=4, seed=3)
@@ -120,6 +123,7 @@ def test_same_seed_same_numbers_and_another_seed_other_noise():
 
 # ---- Validation at every shipped scene ----------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", SCENES, ids=[os.path.basename(p) for p in SCENES])
 def test_validation_step_is_at_noise_on_every_shipped_scene(path):
     """light_shapes (the full hack) against Mitsuba direct: FLIP and relative error over the
@@ -158,6 +162,7 @@ def test_exposure_match_separates_brightness_from_shape():
     assert figures["relative_error_matched"] < 1e-5 and figures["ciede2000_matched"] < 1e-3
 
 
+@pytest.mark.slow
 def test_masks_come_from_the_primary_rays():
     """A sphere seen against an empty background: the object mask is the sphere's disc."""
     scene = _scene({"ball": {"type": "sphere", "radius": 0.5, "bsdf": {"type": "diffuse"}}},
@@ -199,6 +204,7 @@ def test_bad_input_is_one_line():
 
 # ---- Scenes from either side, lights the lecture lacks -------------------------------------
 
+@pytest.mark.slow
 def test_physical_only_and_mixed_scenes_compare_the_other_way(tmp_path):
     """A scene authored with physical materials: each gets a Phong stand-in (listed, with its
     BRDF-space error), and the physical step is the scene as authored, exactly what Mitsuba
@@ -236,6 +242,7 @@ def test_physical_only_and_mixed_scenes_compare_the_other_way(tmp_path):
     assert [s.bsdf_id for s in only_result.stand_ins] == ["gold_bsdf"]
 
 
+@pytest.mark.slow
 def test_an_environment_map_renders_through_every_step(tmp_path):
     """An envmap written by the test: the hack's ambient term takes its mean radiance, the
     occlusion step samples the map, and the validation still holds."""
@@ -301,6 +308,7 @@ def test_overrides_go_to_the_film_and_sampler_not_to_unused_parameters(tmp_path)
     assert any("pixel filter" in note for note in source.notes)  # gaussian by default: made a box
 
 
+@pytest.mark.slow
 def test_a_scene_may_name_its_own_stand_in(tmp_path):
     """A sibling <bsdf id="ID.physical"> is the physical stand-in of phong BSDF ID; the budget
     uses it, says so, and its physical step renders it (a mirror-like conductor here)."""
@@ -329,6 +337,7 @@ def test_a_scene_may_name_its_own_stand_in(tmp_path):
         phongvsphys.budget(str(path), spp=4, stand_ins={"blue": {"type": "diffuse"}})
 
 
+@pytest.mark.slow
 def test_a_sun_and_sky_validates_because_the_hack_samples_the_map_itself():
     """Mitsuba's sunsky: a small, very bright sun in a sky. The lecture's ambient term takes
     the sky's mean; the occlusion step finds the sun by the map's own importance sampling

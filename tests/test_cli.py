@@ -205,6 +205,7 @@ def test_bad_fit_and_upgrade_arguments_exit_2_with_one_line(argv, fragment, caps
     assert status == 2 and len(err.splitlines()) == 1 and fragment in err, err
 
 
+@pytest.mark.slow
 def test_second_fit_reads_the_cache_and_does_no_fitting(tmp_path, capsys, monkeypatch):
     from phongvsphys import fitting
 

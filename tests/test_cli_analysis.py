@@ -22,6 +22,7 @@ def run(argv, capsys):
     return status, captured.out, captured.err
 
 
+@pytest.mark.slow
 def test_analyze_overlays_bsdfs_and_writes_figures_and_data(tmp_path, capsys):
     out = tmp_path / "analyze"
     status, stdout, stderr = run(["analyze", "diffuse:reflectance=0.5", "phong:exponent=20,lobe=blinn",
@@ -64,6 +65,7 @@ def test_fit_prints_parameters_and_writes_a_loadable_xml_snippet(tmp_path, capsy
         assert mi.traverse(shape.bsdf())["exponent.value"][0] == pytest.approx(row["fitted_exponent"], rel=1e-4)
 
 
+@pytest.mark.slow
 def test_fit_all_writes_table_and_figures(tmp_path, capsys, monkeypatch):
     out = tmp_path / "fit"
     status, stdout, stderr = run(["fit", "--all", "--quick", "--out", str(out)], capsys)

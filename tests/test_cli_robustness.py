@@ -41,6 +41,7 @@ def test_flip_of_black_images_does_not_abort():
     assert proc.stdout.split() == ["0.0", "True", "True"]
 
 
+@pytest.mark.slow
 def test_scene_without_lights_reports_instead_of_aborting(tmp_path):
     dark = tmp_path / "dark.xml"
     text = POINT_SCENE
@@ -115,6 +116,7 @@ def test_tools_refuse_scalar_variants_clearly(capsys):
     assert "scalar_rgb" in one_error_line(capsys.readouterr().err)
 
 
+@pytest.mark.slow
 def test_without_a_working_libllvm_commands_say_how_to_fix_it(tmp_path):
     proc = run_cli("analyze", "--quick", "diffuse", "--out", tmp_path / "a",
                    env={"DRJIT_LIBLLVM_PATH": str(tmp_path / "libLLVM-15.so"), "PHONGVSPHYS_VARIANT": "",
@@ -124,6 +126,7 @@ def test_without_a_working_libllvm_commands_say_how_to_fix_it(tmp_path):
     assert "libllvm19" in one_error_line(proc.stderr)
 
 
+@pytest.mark.slow
 def test_corrupt_probe_cache_is_ignored(tmp_path, monkeypatch):
     cache = tmp_path / "phongvsphys" / "llvm-probe.json"
     cache.parent.mkdir(parents=True)

@@ -456,6 +456,7 @@ def test_physical_constant_environment_is_its_unoccluded_response():
     assert grazing == pytest.approx(0.5, rel=2e-4)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("lobe", ["phong", "blinn"])
 def test_specular_albedo_matches_a_brute_force_hemisphere_quadrature(lobe):
     n = 8.0

@@ -52,6 +52,7 @@ def test_fitting_phong_to_a_phong_target_recovers_its_parameters(grid, lobe):
     assert fit.relative_error < 0.01
 
 
+@pytest.mark.slow
 def test_loss_decreases_monotonically_on_average(grid):
     target = bsdf_spec.load_bsdf("roughplastic:alpha=0.3,diffuse_reflectance=0.5/0.3/0.2")
     start = fitting.PhongParams((0.1, 0.1, 0.1), (0.5, 0.5, 0.5), 300.0, "blinn")
@@ -81,6 +82,7 @@ def test_fit_is_deterministic_for_a_fixed_seed_and_the_seed_matters(grid):
     assert first.relative_error == pytest.approx(min(s["final_relative_error"] for s in first.starts))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("alpha", [0.1, 0.2])
 def test_blinn_exponent_matches_the_beckmann_mapping_when_k_s_is_free(grid, alpha):
     # Walter et al. 2007: n = 2/alpha^2 - 2 (198 at alpha 0.1, 48 at 0.2). With k_s free to

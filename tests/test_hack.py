@@ -161,6 +161,7 @@ def _direct_reference(scene, spp, seed, passes):
     return np.stack(pixels, axis=-1).reshape(gb.height, gb.width, 3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kinds,passes", [(("area",), 1024), (("point", "spot", "directional", "area"), 512)],
                          ids=["area", "all-four"])
 def test_physical_matches_mitsuba_direct_for_area_lights(tmp_path, kinds, passes):
@@ -180,6 +181,7 @@ def test_physical_matches_mitsuba_direct_for_area_lights(tmp_path, kinds, passes
     assert abs(bias) < 0.003
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["point", "spot", "directional", "area"])
 def test_physical_agrees_with_an_independent_mitsuba_render(tmp_path, kind):
     """Independent of the ray matching: plain mi.render with its own seed. Per pixel the two
@@ -199,6 +201,7 @@ def test_physical_agrees_with_an_independent_mitsuba_render(tmp_path, kind):
     assert abs(bias) < 0.005
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("lobe,exponent", [("phong", 25.0), ("blinn", 80.0)])
 def test_physical_constant_environment_on_a_convex_sphere(lobe, exponent):
     """A lone convex sphere cannot occlude its own upper hemisphere, so Mitsuba's direct

@@ -100,6 +100,7 @@ def test_item2_cache_key_follows_the_library_file_and_drjit_build(tmp_path):
     assert len({first, second, backend._cache_key(str(lib))}) == 3
 
 
+@pytest.mark.slow
 @pytest.mark.needs_llvm_pair
 def test_item2_forged_cache_marking_15_good_and_19_bad_does_not_abort(tmp_path):
     """The review's case: a cache marking the aborting library good and the working one bad.
@@ -145,6 +146,7 @@ def test_item3_folder_with_user_files_is_refused_and_untouched(tmp_path, capsys)
     assert snapshot(out) == before
 
 
+@pytest.mark.slow
 def test_item3_user_file_inside_a_previous_reports_scene_folder_is_kept(tmp_path):
     """A previous report is replaced, but not if the user put a file in one of its folders."""
     scene = write_scene(tmp_path / "scenes", "lecture_point.xml")
@@ -173,6 +175,7 @@ def test_item3_scene_folder_root_and_home_are_refused(tmp_path, monkeypatch):
     assert sorted(p.name for p in home.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_item3_scene_named_like_nested_output_keeps_it(tmp_path):
     """A scene `analyze.xml` must not wipe `OUT/analyze/` (phongvsphys analyze's output):
     the report keeps it and puts the scene in `analyze-2/`; a rerun replaces only its own."""
@@ -218,6 +221,7 @@ def test_item4_a_failing_run_never_removes_another_runs_result(tmp_path):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".phongvsphys-")]
 
 
+@pytest.mark.slow
 def test_item4_swaps_into_one_folder_wait_for_each_other(tmp_path):
     """While one run swaps (it holds the lock on the folder and its parent), another run's
     swap into the same folder waits, then replaces the finished result whole."""
@@ -348,6 +352,7 @@ class _Links(html.parser.HTMLParser):
         self.links += [value for name, value in attrs if name in ("href", "src")]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["javascript:alert(1).xml", "a\"<>&'#?%b.xml"])
 def test_item7_links_of_hostile_scene_names_are_relative_paths(tmp_path, name):
     """Every link on the page is `./`-prefixed and percent-encoded, so a scene named
@@ -399,6 +404,7 @@ def test_item8_scene_without_emitters_gives_null_with_a_reason(tmp_path):
     assert report.UNDEFINED_REASONS["relative_error"] in page
 
 
+@pytest.mark.slow
 def test_item8_emitter_of_intensity_1e38_gives_no_infinity(tmp_path):
     """1e38 W/sr overflows float32 in the unattenuated lecture render: its mean is +inf,
     so a ratio of means is infinite. report.json stays strict JSON and says so."""
@@ -507,6 +513,7 @@ def test_item16_a_huge_error_message_is_cut():
     assert cli._one_line("short\n  message") == "short message"
 
 
+@pytest.mark.slow
 def test_item16_nonexistent_libllvm_path_is_named_not_scalar(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "phongvsphys.cli", "analyze", "--quick", "diffuse", "--out",
                            str(tmp_path / "a")], capture_output=True, text=True, timeout=300, cwd=ROOT,
@@ -520,6 +527,7 @@ def test_item16_nonexistent_libllvm_path_is_named_not_scalar(tmp_path):
 
 # ---- 17: a nonexistent HOME is not created ---------------------------------------------
 
+@pytest.mark.slow
 def test_item17_missing_home_is_not_created(tmp_path):
     """Probe cache, drjit's kernel cache and matplotlib's must not create a missing HOME."""
     home = tmp_path / "no" / "home"
@@ -543,6 +551,7 @@ def test_item17_missing_home_is_not_created(tmp_path):
     assert not (tmp_path / "no").exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["index.html.xml", "report.json.xml"])
 def test_item15_scene_named_like_the_reports_own_files(tmp_path, name):
     """A scene `index.html.xml` rendered, then failed with "Is a directory": its folder
@@ -567,6 +576,7 @@ def looking_away(text: str) -> str:
     return text[:start] + '<lookat origin="0, 0, 4" target="0, 0, 10" up="0, 1, 0"/>' + text[end:]
 
 
+@pytest.mark.slow
 def test_review2_item12_a_scene_whose_camera_sees_no_object_is_named_not_a_keyerror(tmp_path):
     """No material in view: budget() says so in one sentence naming the scene (was ``KeyError:
     'masks'``), and in a report the other scenes still render."""
@@ -707,6 +717,7 @@ def test_review2_item21_an_unknown_or_repeated_stand_in_id_is_refused(tmp_path, 
         assert "sphere_material" in line  # the ids there are, to pick from
 
 
+@pytest.mark.slow
 def test_review2_item26_scenes_named_analyze_and_fit_do_not_take_over_the_brdf_sections(tmp_path, capsys):
     """Scenes ``analyze.xml`` / ``fit.xml`` got the folders ``analyze/`` and ``fit/``: from the
     second run on the page showed their renders as the BRDF analysis and the fit table, and

@@ -58,6 +58,7 @@ def _python_write_error(code):
     return fails
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("target, fake, needle", [
     ("_write_png", _mitsuba_disk_full, "the disk is full"),
     ("_budget_chart", _python_write_error(errno.ENOSPC), "the disk is full"),
@@ -81,6 +82,7 @@ def test_item2_write_error_in_a_scenes_images_keeps_the_old_report(tmp_path, mon
     assert not leftovers(tmp_path)
 
 
+@pytest.mark.slow
 def test_item2_full_disk_while_writing_the_page_keeps_the_old_report(tmp_path, monkeypatch, capsys):
     scene = write_scene(tmp_path / "scenes")
     out = tmp_path / "out"
@@ -333,6 +335,7 @@ def run_limited(argv, address_space: int):
                           env={**os.environ, "PYTHONPATH": str(ROOT)})
 
 
+@pytest.mark.slow
 def test_item7_a_render_larger_than_the_memory_is_refused_naming_a_size_that_fits(tmp_path):
     image = tmp_path / "big.exr"
     argv = ["render", ROOT / "scenes" / "lecture_point.xml", "--step", "lecture", "--spp", "2", "-o", image]

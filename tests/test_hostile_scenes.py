@@ -218,6 +218,7 @@ def test_upgrade_refuses_undecodable_bytes_in_one_line(tmp_path, capsys):
 POINT_SCENE = (Path(__file__).resolve().parents[1] / "scenes" / "lecture_point.xml").read_text()
 
 
+@pytest.mark.slow
 def test_a_scene_file_name_that_is_not_utf8_is_one_line_and_the_others_still_render(tmp_path, capsys):
     """Item 13: a scene named with a byte that is not UTF-8 (b"sc\\xe8ne.xml") is refused in one
     line naming it (its repr) by ``render``; in ``report FOLDER`` that scene fails alone and

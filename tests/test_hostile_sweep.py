@@ -94,6 +94,7 @@ def test_1_a_folder_holding_the_users_files_is_refused_up_front(tmp_path, capsys
     assert _snapshot(out) == before and sorted(os.listdir(out)) == sorted({n.split("/")[0] for n in files})
 
 
+@pytest.mark.slow
 def test_1_home_and_a_report_folder_are_refused(tmp_path, capsys, monkeypatch):
     """Item 1: a sweep wrote into ``$HOME``, and into a report's folder (which ``report``
     then refused as holding files it did not write)."""
@@ -257,6 +258,7 @@ def test_19_an_unusable_variant_is_refused_up_front(tmp_path, capsys, variant):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_19_retry_failed_recomputes_the_points_stored_as_failed(tmp_path, capsys):
     """Item 19: the variant is not in a point's key, so points stored as failed (by a run in
     a variant that could not render) were never computed again. ``--retry-failed`` does."""
@@ -304,6 +306,7 @@ def _damage(path, how):
         path.write_bytes(others[0].read_bytes())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("how", ["truncated", "foreign", "string index", "another key"])
 def test_23_a_damaged_point_file_is_computed_again_and_said_so(tmp_path, capsys, how):
     """Item 23: a truncated points file counted as stored ("2 already stored") and the atlas
@@ -335,6 +338,7 @@ def test_23_a_damaged_point_file_is_computed_again_and_said_so(tmp_path, capsys,
 SCENE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scenes", "lecture_point.xml")
 
 
+@pytest.mark.slow
 def test_15_22_damaged_sweep_data_is_a_note_in_the_report_not_a_failure(tmp_path, capsys):
     """Items 15 and 22: a nested ``sweep.json`` of ``{}`` or ``[1, 2]``, an ``atlas.json`` of
     ``{"figures": 5}``, a points file whose ``index`` is text: each aborted ``report`` after
@@ -461,6 +465,7 @@ def _fake_server(kind):
         listener.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind, says", [("silent", "did not answer"), ("http", "did not answer"),
                                         ("ssh", "not a Dask scheduler"), ("closed", "refused")])
 def test_8_17_39_a_scheduler_address_that_is_no_scheduler_fails_in_bounded_time(tmp_path, capsys, monkeypatch,
@@ -483,6 +488,7 @@ def test_8_17_39_a_scheduler_address_that_is_no_scheduler_fails_in_bounded_time(
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_10_a_scheduler_without_workers_is_said_after_a_timeout_and_stored_points_kept(tmp_path, capsys):
     """Item 10: a scheduler with no workers made the sweep wait forever, silently. Now, after
     ``--wait-for-workers`` seconds with no worker, one line and a non-zero exit; the points
@@ -526,6 +532,7 @@ def _stop(process):
     process.wait(10)
 
 
+@pytest.mark.slow
 def test_9_a_scheduler_that_dies_mid_sweep_ends_it_in_bounded_time(tmp_path, monkeypatch, caplog):
     """Item 9: with its scheduler killed (SIGKILL) after the first point was stored, the
     sweep never exited. Now it stops within the lost-scheduler timeout (here 3 s; the test
@@ -584,6 +591,7 @@ def test_9_a_scheduler_that_dies_mid_sweep_ends_it_in_bounded_time(tmp_path, mon
 
 # ---- 31: Ctrl-C in a local-cluster sweep ------------------------------------------------
 
+@pytest.mark.slow
 def test_31_interrupting_a_local_cluster_sweep_prints_one_line(tmp_path):
     """Item 31: Ctrl-C (SIGINT) in a sweep on local workers printed Dask's ``CancelledError``
     warning beside ``phongvsphys: interrupted``. Now that one line only, exit 130; the

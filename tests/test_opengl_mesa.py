@@ -45,7 +45,7 @@ TOLERANCE = 1e-5
 #: Points this close to a discontinuity (N.L = 0, a spot's cutoff, N.H = 0 for a shininess
 #: below 1) are left out: float32 rounding may put the two sides on different branches.
 MARGIN = 1e-3
-pytestmark = pytest.mark.needs_osmesa
+pytestmark = [pytest.mark.needs_osmesa, pytest.mark.slow]
 
 FEEDBACK_FLOATS_PER_POINT = 8  # GL_POINT_TOKEN, x, y, z, r, g, b, a
 
@@ -180,6 +180,7 @@ def away_from_discontinuities(position, normal, material, lights):
 # Tests
 # --------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_opengl_convention_matches_mesa_on_random_scenes():
     rng = np.random.default_rng(20240521)
     scenes = []
@@ -211,6 +212,7 @@ def test_opengl_convention_matches_mesa_on_random_scenes():
     print(f"max |phongvsphys - Mesa| = {worst:.3g} over {compared} points")
 
 
+@pytest.mark.slow
 def test_corners_that_agree_with_mesa():
     """Shininess 0 with N.H <= 0 on the lit side (viewer behind the surface: 0^0 = 1, full
     highlight), no highlight where N.L <= 0, clamping, emission and GL's default global

@@ -208,6 +208,7 @@ def albedo_quadrature(bsdf, theta_deg, res=384):
 ANGLES = np.arange(0, 90, 8).tolist() + [89]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("lobe", ["phong", "blinn"])
 @pytest.mark.parametrize("exponent", [1.0, 10.0, 100.0])
 def test_normalised_lobe_conserves_energy(lobe, exponent):
@@ -232,6 +233,7 @@ def test_normalised_mixture_at_most_one():
     assert abs(mc[0] - 1.0) < 5 * err[0] + 1e-3  # k_d + k_s = 1, nothing lost at normal incidence
 
 
+@pytest.mark.slow
 def test_raw_lecture_lobe_is_not_energy_conserving():
     """The lecture's k_s (V.R)^n used literally as a BRDF: albedo 2 pi k_s/(n+2) at normal incidence."""
     ks = 1.0

@@ -87,6 +87,7 @@ def suite(tmp_path_factory):
             "data": json.loads((out / "report.json").read_text()), "html": (out / "index.html").read_text()}
 
 
+@pytest.mark.slow
 def test_folder_argument_reports_each_scene_and_a_failure_exits_1(suite, capfd):
     """A folder means its *.xml; the failing scene does not stop the other; exit status 1."""
     assert suite["status"] == 1
@@ -109,6 +110,7 @@ def test_page_lists_every_step_and_escapes_hostile_names(suite):
     assert not [p for p in suite["out"].parent.iterdir() if p.name.startswith(".phongvsphys-")]  # no staging left
 
 
+@pytest.mark.slow
 def test_report_figures_equal_those_of_budget_for_the_same_scene_and_seed(suite):
     """report.json holds the Budget's own figures (same scene, size, spp and seed: same numbers)."""
     shown = suite["data"]["scenes"][0]["budget"]
@@ -208,6 +210,7 @@ def test_strict_stops_at_the_first_failing_scene_with_exit_2(tmp_path, capsys):
     assert not out.exists()  # nothing half-written
 
 
+@pytest.mark.slow
 def test_failing_scene_is_named_on_the_last_line(tmp_path, capsys):
     bad = tmp_path / "broken.xml"
     bad.write_text("<scene version='3.0.0'><shape type='sphere'><bsdf type='nonesuch'/></shape></scene>")
@@ -245,6 +248,7 @@ def test_failed_report_leaves_previous_report_untouched(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == [MANIFEST, "index.html"]
 
 
+@pytest.mark.slow
 def test_report_includes_brdf_analysis_and_fit_table_when_present(tmp_path):
     out = tmp_path / "out"
     with staged_folder(out / "analyze", "analyze") as analyze:  # as `phongvsphys analyze` writes it
@@ -305,6 +309,7 @@ def test_a_plugin_traceback_flattened_by_mitsuba_is_cut_to_its_final_exception()
     assert report._one_line(ValueError("plain\n message")) == "plain message"
 
 
+@pytest.mark.slow
 def test_report_takes_a_stand_in_for_a_phong_bsdf(tmp_path):
     """--stand-in ID=SPEC: the scene's phong BSDF of that id gets the given physical stand-in,
     and report.json says where it came from; a malformed one is one line, exit 2."""

@@ -152,6 +152,7 @@ def test_an_invalid_point_is_recorded_with_its_one_line_error_and_not_retried(tm
     assert (again.computed, again.skipped) == (0, 2)
 
 
+@pytest.mark.slow
 def test_each_record_holds_the_budget_of_its_point(reference):
     """Physics of the 4 records: the lecture's point light has f_att = 1 and no 1/pi, so at
     d = 4 its image is about 16 pi ~ 50 times too bright and the raw difference is far larger
@@ -172,6 +173,7 @@ def test_each_record_holds_the_budget_of_its_point(reference):
         assert "phong_stand_in" in row["stand_in"]  # gold's Phong stand-in on the lecture's side
 
 
+@pytest.mark.slow
 def test_a_sweep_is_deterministic_resumes_after_an_interrupt_and_a_rerun_computes_nothing(reference, tmp_path):
     spec, reference_dir, reference_table = reference
     stored = []
@@ -197,6 +199,7 @@ def test_a_sweep_is_deterministic_resumes_after_an_interrupt_and_a_rerun_compute
     assert store.table().num_rows == 4
 
 
+@pytest.mark.slow
 def test_the_command_line_reruns_nothing_and_draws_the_atlas(reference, capsys):
     spec, reference_dir, _ = reference
     status = cli.main(["sweep", spec.path, "--out", str(reference_dir), "--workers", "0"])
@@ -207,6 +210,7 @@ def test_the_command_line_reruns_nothing_and_draws_the_atlas(reference, capsys):
 
 # ---- Dask -------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_on_a_local_cluster_a_killed_worker_loses_nothing(reference, tmp_path):
     """Two worker processes, reached by the scheduler's address (as ``--scheduler``); after the
     first point is stored, the worker busy with another
@@ -263,6 +267,7 @@ def _same_figure(name, value):
 
 # ---- The atlas --------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_the_atlas_maps_the_sweep_and_says_it_in_words(reference, tmp_path):
     """One map (alpha x view elevation) and two line plots, as PNG + SVG with the Parquet
     rows beside them; the map's sentence quotes the range of the exposure-matched total over
@@ -289,6 +294,7 @@ def test_the_atlas_maps_the_sweep_and_says_it_in_words(reference, tmp_path):
     assert all(math.isfinite(row[column]) for row in table_out["rows"])
 
 
+@pytest.mark.slow
 def test_steps_named_in_the_spec_are_the_ones_recorded_and_an_area_light_shows_in_light_shapes(tmp_path):
     """``steps = ["light_shapes"]``: only that step's columns. A point light has no shape, so
     sampling the light's shape changes nothing (exactly 0); a 1 x 1 area light 2 radii away
@@ -306,6 +312,7 @@ def test_steps_named_in_the_spec_are_the_ones_recorded_and_an_area_light_shows_i
     assert area["shapley.light_shapes"] != 0.0 and area["validation.passed"]
 
 
+@pytest.mark.slow
 def test_a_scene_file_as_the_base_varies_its_film(tmp_path):
     """A shipped scene file with a size axis: the budget renders each point at its size, and
     the point's key holds the file's hash (a changed file is a different scene)."""
@@ -368,6 +375,7 @@ def test_the_flat_patch_is_seen_at_the_incidence_its_view_elevation_gives():
         flat_patch(light_elevation=-5.0)
 
 
+@pytest.mark.slow
 def test_the_report_shows_the_atlas_of_a_sweep_in_its_folder(tmp_path):
     """A sweep written into the report's folder is kept by the report (it is another
     command's output) and shown in its Atlas section, with relative links that exist."""
