@@ -22,19 +22,18 @@ from __future__ import annotations
 
 import hashlib
 import json
-import re
-import textwrap
 import time
 from dataclasses import asdict
 from pathlib import Path
 from typing import Optional
 
-import numpy as np
 import typer
 
 from ..errors import UserError, not_a_file
 from ..output import check_output_file, check_output_folder, staged_folder, write_json_strict, write_text_atomic
 from ..progress import progress
+from ..fitting.table import (_from_cache, _image_fit_from_cache, _rgb, _row_params, _to_cache, fit_xml,
+                             markdown_table, xml_id)
 from .analyze import slug
 
 ALPHAS = (0.05, 0.1, 0.2, 0.3, 0.5)
@@ -67,10 +66,6 @@ def _lobes(lobe: str) -> tuple[str, ...]:
     if lobe not in LOBE_CHOICES:
         raise UserError(f"fit: '--lobe' must be one of {', '.join(LOBE_CHOICES)}, got {lobe!r}")
     return ("blinn", "phong") if lobe == "both" else (lobe,)
-
-
-def _rgb(values) -> str:
-    return "/".join(f"{v:.3g}" for v in values)
 
 
 def fit_one(spec, lobe: str, settings, grid, unconstrained: bool = True, cache=None) -> dict:
@@ -142,42 +137,6 @@ def _up_to_date(out: Path, key: str) -> dict | None:
     return table if all((out / name).is_file() for name in table.get("files", [None])) else None
 
 
-def _to_cache(result: dict) -> tuple[dict, dict]:
-    """``fit_one``'s result as a cache entry ``(meta, arrays)``."""
-    residual = result["residual"]
-    meta = {"row": result["row"], "fit": result["fit"].as_dict(),
-            "residual": {"regions": residual.regions, "underestimated": residual.underestimated,
-                         "peak_half_width_deg": residual.peak_half_width_deg}}
-    arrays = {"loss_history": result["fit"].loss_history, "share": residual.share,
-              "theta_h_edges": residual.theta_h_edges, "theta_d_edges": residual.theta_d_edges}
-    return meta, arrays
-
-
-def _from_cache(meta: dict, arrays: dict) -> dict:
-    """The inverse of :func:`_to_cache` (without the target BSDF). Raises ``KeyError`` /
-    ``TypeError`` / ``ValueError`` for an entry of another layout (the cache's miss)."""
-    from .. import fitting
-
-    f, row = meta["fit"], meta["row"]
-    if not isinstance(row, dict) or "lobe" not in row:
-        raise ValueError("not a table row")
-    colour = lambda values: tuple(float(c) for c in values)  # noqa: E731
-    params = fitting.PhongParams(colour(f["diffuse"]), colour(f["specular"]), float(f["exponent"]), str(f["lobe"]))
-    fit = fitting.PhongFit(params, float(f["error"]), float(f["relative_error"]), float(f["reference_norm"]),
-                           np.asarray(arrays["loss_history"], dtype=float), _starts(f["starts"]), float(f["seconds"]))
-    residual = fitting.ResidualMap(arrays["theta_h_edges"], arrays["theta_d_edges"], arrays["share"],
-                                   meta["residual"]["regions"], meta["residual"]["underestimated"],
-                                   meta["residual"]["peak_half_width_deg"])
-    return {"row": row, "fit": fit, "residual": residual}
-
-
-def _starts(starts) -> list:
-    """The per-start records of a cached fit (:attr:`~phongvsphys.fitting.PhongFit.starts`)."""
-    if not isinstance(starts, list) or not all(isinstance(s, dict) for s in starts):
-        raise TypeError("starts must be a list of records")
-    return starts
-
-
 def _fit_one_uncached(spec, bsdf, lobe: str, settings, grid, unconstrained: bool) -> dict:
     """:func:`fit_one` without the cache: the fits themselves."""
     from .. import fitting
@@ -226,50 +185,6 @@ def _print_row(row: dict, echo) -> None:
            if analytic is not None else "")
     echo(f"{row['target']} [{row['lobe']}]: k_d = {_rgb(row['fitted_diffuse'])}, k_s = {_rgb(row['fitted_specular'])}, "
          f"n = {row['fitted_exponent']:.4g}, E = {row['fit_error']:.4g}, rel. error {row['fit_relative_error']:.4f}{ana}")
-
-
-def markdown_table(rows: list[dict], seconds: float, image_fit: dict | None) -> str:
-    """The fit table as Markdown (one line per target and lobe), with notes."""
-    lines = ["# Phong fitted to physically based BSDFs", "",
-             "Metric: Ngan et al. 2005 cosine-weighted L2 over both hemispheres, polar angles <= 80 deg; "
-             "'rel.' = E(fit, target) / E(0, target). k_d, k_s in [0, 1] per channel (the plugin's domain); "
-             "'n free' is the exponent when k may exceed 1 (k_s of that fit in brackets). "
-             "Residual shares: specular peak at theta_d <= 60 deg / specular peak at theta_d > 60 deg / "
-             "grazing off the peak (view or light > 60 deg) / off-specular.", "",
-             "| target | lobe | k_d | k_s | n fit | n analytic | fit/analytic | n free (k_s) | rel. err fit | "
-             "rel. err analytic | rel. err free | residual spec/spec-grazing/grazing/off | Phong below target |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        ana = r.get("analytic_exponent")
-        reg = r["residual_regions"]
-        free = r.get("unconstrained_exponent")
-        lines.append(
-            f"| {r['target']} | {r['lobe']} | {_rgb(r['fitted_diffuse'])} | {_rgb(r['fitted_specular'])} | "
-            f"{r['fitted_exponent']:.4g} | {ana:.4g} | {r['exponent_ratio_fit_to_analytic']:.3f} | "
-            if ana is not None else
-            f"| {r['target']} | {r['lobe']} | {_rgb(r['fitted_diffuse'])} | {_rgb(r['fitted_specular'])} | "
-            f"{r['fitted_exponent']:.4g} | - | - | ")
-        lines[-1] += (f"{free:.4g} ({_rgb(r['unconstrained_specular'])}) | " if free is not None else "- | ")
-        lines[-1] += (f"{r['fit_relative_error']:.4f} | "
-                      + (f"{r['analytic_relative_error']:.4f} | " if ana is not None else "- | ")
-                      + (f"{r['unconstrained_relative_error']:.4f} | " if free is not None else "- | ")
-                      + f"{100 * reg['specular']:.0f}% / {100 * reg['specular_grazing']:.0f}% / {100 * reg['grazing']:.0f}% / "
-                      f"{100 * reg['off_specular']:.0f}% | "
-                      f"{100 * r['residual_underestimated']:.0f}% |")
-    if image_fit:
-        p, b = image_fit["params"], image_fit.get("brdf_fit_params")
-        lines += ["", "## Image-space fit (differentiable rendering, prb)", "",
-                  f"Target `{image_fit['target']}`, lobe {p['lobe']}, {image_fit['settings']}.", "",
-                  "| parameters | k_d | k_s | n | relative RMSE | mean FLIP |", "|---|---|---|---|---|---|",
-                  f"| image-space fit | {_rgb(p['diffuse'])} | {_rgb(p['specular'])} | {p['exponent']:.4g} | "
-                  f"{image_fit['relative_rmse']:.4f} | {image_fit['flip']:.4f} |"]
-        if b:
-            lines.append(f"| BRDF-space fit | {_rgb(b['diffuse'])} | {_rgb(b['specular'])} | {b['exponent']:.4g} | "
-                         f"{image_fit['brdf_fit_relative_rmse']:.4f} | {image_fit['brdf_fit_flip']:.4f} |")
-        lines.append(f"| (MC noise floor: two renders of the target) | | | | "
-                     f"{image_fit['noise_floor_relative_rmse']:.4f} | |")
-    lines += ["", f"Run time: {seconds:.1f} s."]
-    return "\n".join(lines) + "\n"
 
 
 def run_fit_all(out: Path, settings, quick: bool, image_fit: bool, variant: str | None, echo=print,
@@ -389,18 +304,6 @@ def run_image_fit(out: Path, quick: bool, settings, grid, echo=print, cache=None
     return summary
 
 
-def _image_fit_from_cache(summary: dict, images: dict) -> tuple[dict, dict]:
-    """A cached image fit, checked to hold what :func:`run_image_fit` reads (else a miss)."""
-    for name in ("reference", "fitted", "brdf_fit", "loss_history"):
-        if not isinstance(images[name], np.ndarray):
-            raise TypeError(name)
-    for name in ("relative_rmse", "brdf_fit_relative_rmse", "noise_floor_relative_rmse", "seconds"):
-        float(summary[name])
-    for name in ("diffuse", "specular", "exponent"):
-        summary["params"][name]
-    return summary, images
-
-
 def _image_fit_uncached(spec, settings, grid, img_settings) -> tuple[dict, dict]:
     """The fits of :func:`run_image_fit` themselves: ``(summary, images and loss history)``."""
     from .. import fitting
@@ -417,35 +320,6 @@ def _image_fit_uncached(spec, settings, grid, img_settings) -> tuple[dict, dict]
     images = {"reference": result.reference, "fitted": result.fitted, "brdf_fit": result.brdf_fit_image,
               "loss_history": result.loss_history}
     return summary, images
-
-
-def xml_id(text: str) -> str:
-    """An XML ``id`` made from ``text``: letters, digits and ``_`` only, not starting with a digit."""
-    ident = re.sub(r"[^A-Za-z0-9_]+", "_", text).strip("_")[:60] or "fitted"
-    return ident if not ident[0].isdigit() else "bsdf_" + ident
-
-
-def _row_params(row: dict):
-    """The fitted :class:`~phongvsphys.fitting.PhongParams` of a table ``row``."""
-    from .. import fitting
-
-    return fitting.PhongParams(tuple(row["fitted_diffuse"]), tuple(row["fitted_specular"]), row["fitted_exponent"],
-                               row["lobe"])
-
-
-def fit_xml(rows: list[dict], target: str, bsdf_id: str) -> str:
-    """The file of ``fit --xml``: one fitted BSDF as ``<bsdf type="phong" id=.. version=..>``, or,
-    for several lobes, a ``<scene>`` holding one per lobe (ids ``ID_blinn``, ``ID_phong``); both load
-    with ``mi.load_file`` and can be ``<include>``d in a scene. Parameters: ``rows`` of
-    :func:`fit_one`; ``target`` the TARGET argument (named in the comment); ``bsdf_id`` the id."""
-    from ..scene_xml import SCENE_VERSION, xml_comment
-
-    notes = [xml_comment(f"phongvsphys fit {target}, {r['lobe']} lobe, relative error {r['fit_relative_error']:.4f}")
-             for r in rows]
-    if len(rows) == 1:
-        return notes[0] + "\n" + _row_params(rows[0]).to_xml(bsdf_id, version=SCENE_VERSION)
-    body = "".join(note + "\n" + _row_params(r).to_xml(f"{bsdf_id}_{r['lobe']}") for note, r in zip(notes, rows))
-    return f'<scene version="{SCENE_VERSION}">\n' + textwrap.indent(body, "    ") + "</scene>\n"
 
 
 def run_fit(target: str, lobe: str, settings, xml: Path | None, json_path: Path | None,
