@@ -70,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     from typer.exceptions import Abort, Exit, TyperException
 
     from .errors import Terminated
-    from .output import terminate_as_interrupt
+    from .errors import terminate_as_interrupt
 
     def interrupted(terminated: bool) -> int:
         print(f"phongvsphys: {'terminated' if terminated else 'interrupted'}", file=sys.stderr)

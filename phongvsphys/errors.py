@@ -2,6 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
+import errno
+import os
+import re
+import signal
+import threading
+
 #: Longest error line the tools print (a 100 KB BSDF spec in a message is cut).
 MAX_ERROR_CHARS = 500
 
@@ -45,7 +52,7 @@ class VariantUnavailableError(UserError, RuntimeError):
 
 
 class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised as an interrupt (see :func:`phongvsphys.output.terminate_as_interrupt`) so
+    """SIGTERM, raised as an interrupt (see :func:`terminate_as_interrupt`) so
     that a terminated run cleans up exactly like one stopped with Ctrl-C; the CLI exits 143."""
 
 
@@ -75,3 +82,66 @@ def not_a_file(path, what: str = "file") -> str | None:
     if os.path.exists(path):
         return f"{what} {path} is not a regular file (a device, pipe or socket)"
     return f"no such {what}: {path}"
+
+
+
+class SignalRecord:
+    """What :func:`terminate_as_interrupt` saw: ``received`` is ``signal.SIGTERM`` once one arrived."""
+
+    received: int | None = None
+
+
+@contextlib.contextmanager
+def terminate_as_interrupt():
+    """While inside, SIGTERM raises :class:`~phongvsphys.errors.Terminated` (a
+    ``KeyboardInterrupt``), so ``finally`` blocks clean up exactly as after Ctrl-C. Yields a
+    :class:`SignalRecord` (callers whose interrupts are swallowed by a library, as Typer
+    turns them into exit status 130, can still tell that it was SIGTERM). Only in the main
+    thread, and only where SIGTERM still has its default action."""
+    record = SignalRecord()
+    if threading.current_thread() is not threading.main_thread() or \
+            signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        yield record
+        return
+
+    def raise_terminated(signum, frame):
+        record.received = signum
+        raise Terminated()
+
+    signal.signal(signal.SIGTERM, raise_terminated)
+    try:
+        yield record
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+#: ``errno`` values that mean no more can be written at all: the disk (or the user's quota) is full.
+_FULL = frozenset(c for c in (errno.ENOSPC, getattr(errno, "EDQUOT", None)) if c is not None)
+# Mitsuba's FileStream says why a write failed in words (``strerror``), not as an ``errno``.
+_MITSUBA_WRITE = re.compile(r"\[FileStream\].*I/O error while attempting to write \d+ bytes: (.+?)\s*$", re.S)
+_ERRNO_OF = {os.strerror(code): code for code in errno.errorcode}
+
+
+def write_error(exc: BaseException, out, full_only: bool = False) -> WriteError | None:
+    """``exc`` as a :class:`WriteError` naming ``out`` if it is a failed
+    write, else ``None``.
+
+    Parameters: ``exc``: what writing raised (an ``OSError``, or the ``RuntimeError`` of
+    Mitsuba's ``FileStream``); ``out``: the output (folder or file) that could not be
+    written, named in the message; ``full_only``: only a full disk or quota counts (where
+    ``exc`` may also come from reading).
+    """
+    if isinstance(exc, WriteError):
+        return exc
+    if isinstance(exc, OSError):
+        code, reason = exc.errno, exc.strerror or str(exc)
+    elif isinstance(exc, RuntimeError) and (match := _MITSUBA_WRITE.search(str(exc))):
+        reason = match.group(1)
+        code = _ERRNO_OF.get(reason)
+    else:
+        return None
+    if full_only and code not in _FULL:
+        return None
+    what = {errno.ENOSPC: "the disk is full"}.get(code, "the disk quota is exceeded" if code in _FULL else "")
+    kept = f"the previous {out} is kept as it was" if os.path.lexists(out) else "nothing was written"
+    return WriteError(code, f"cannot write {out}: {what + ' (' + reason + ')' if what else reason}; {kept}")

@@ -25,20 +25,18 @@ import contextlib
 import ctypes
 import errno
 import json
-import math
 import os
 import re
 import shutil
-import signal
 import socket
 import stat
 import tempfile
-import threading
 import time
 from pathlib import Path
 from urllib.parse import quote
 
-from .errors import Terminated, UserError, WriteError
+from .errors import UserError, terminate_as_interrupt, write_error
+from .strict_json import UNDEFINED, dumps_strict, strict_json  # noqa: F401  (re-exported)
 
 #: The file in an output folder that lists what phongvsphys wrote there.
 MANIFEST = ".phongvsphys-manifest.json"
@@ -54,38 +52,6 @@ NESTED_MARKERS = ("sweep.json",)
 # so that a later run can tell a dead run's leftovers from a live run's work.
 _HOST = re.sub(r"[^A-Za-z0-9.]", "", socket.gethostname())[:64] or "host"
 _TEMP_NAME = re.compile(r"^\.phongvsphys-(?:staging|old)-(\d+)@([A-Za-z0-9.]*)-[A-Za-z0-9_]+$")
-
-
-#: ``errno`` values that mean no more can be written at all: the disk (or the user's quota) is full.
-_FULL = frozenset(c for c in (errno.ENOSPC, getattr(errno, "EDQUOT", None)) if c is not None)
-# Mitsuba's FileStream says why a write failed in words (``strerror``), not as an ``errno``.
-_MITSUBA_WRITE = re.compile(r"\[FileStream\].*I/O error while attempting to write \d+ bytes: (.+?)\s*$", re.S)
-_ERRNO_OF = {os.strerror(code): code for code in errno.errorcode}
-
-
-def write_error(exc: BaseException, out, full_only: bool = False) -> WriteError | None:
-    """``exc`` as a :class:`~phongvsphys.errors.WriteError` naming ``out`` if it is a failed
-    write, else ``None``.
-
-    Parameters: ``exc``: what writing raised (an ``OSError``, or the ``RuntimeError`` of
-    Mitsuba's ``FileStream``); ``out``: the output (folder or file) that could not be
-    written, named in the message; ``full_only``: only a full disk or quota counts (where
-    ``exc`` may also come from reading).
-    """
-    if isinstance(exc, WriteError):
-        return exc
-    if isinstance(exc, OSError):
-        code, reason = exc.errno, exc.strerror or str(exc)
-    elif isinstance(exc, RuntimeError) and (match := _MITSUBA_WRITE.search(str(exc))):
-        reason = match.group(1)
-        code = _ERRNO_OF.get(reason)
-    else:
-        return None
-    if full_only and code not in _FULL:
-        return None
-    what = {errno.ENOSPC: "the disk is full"}.get(code, "the disk quota is exceeded" if code in _FULL else "")
-    kept = f"the previous {out} is kept as it was" if os.path.lexists(out) else "nothing was written"
-    return WriteError(code, f"cannot write {out}: {what + ' (' + reason + ')' if what else reason}; {kept}")
 
 
 def _same_or_inside(path: Path, folder: Path) -> bool:
@@ -417,36 +383,6 @@ def staged_folder(out: Path, kind: str, sources=()):
                     folder.rmdir()
 
 
-class SignalRecord:
-    """What :func:`terminate_as_interrupt` saw: ``received`` is ``signal.SIGTERM`` once one arrived."""
-
-    received: int | None = None
-
-
-@contextlib.contextmanager
-def terminate_as_interrupt():
-    """While inside, SIGTERM raises :class:`~phongvsphys.errors.Terminated` (a
-    ``KeyboardInterrupt``), so ``finally`` blocks clean up exactly as after Ctrl-C. Yields a
-    :class:`SignalRecord` (callers whose interrupts are swallowed by a library, as Typer
-    turns them into exit status 130, can still tell that it was SIGTERM). Only in the main
-    thread, and only where SIGTERM still has its default action."""
-    record = SignalRecord()
-    if threading.current_thread() is not threading.main_thread() or \
-            signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
-        yield record
-        return
-
-    def raise_terminated(signum, frame):
-        record.received = signum
-        raise Terminated()
-
-    signal.signal(signal.SIGTERM, raise_terminated)
-    try:
-        yield record
-    finally:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
-
-
 @contextlib.contextmanager
 def atomic_file(path: Path, suffix: str = ".tmp"):
     """Yield a temporary file name beside ``path``; on success it is renamed to ``path``, on
@@ -485,59 +421,6 @@ def write_text_atomic(path: Path, text: str) -> Path:
     return Path(path)
 
 
-#: Key of the map that :func:`strict_json` adds beside undefined figures: figure -> why.
-UNDEFINED = "undefined"
-
-
-def _why_not_finite(value: float, reasons: dict, key) -> str:
-    if math.isnan(value):
-        return reasons.get(key, "undefined: not a number (0/0, nothing to measure)")
-    return f"undefined: {'+' if value > 0 else '-'}infinite (overflow beyond the floating-point range)"
-
-
-def strict_json(obj, reasons: dict | None = None):
-    """``obj`` with every NaN / infinite float replaced by ``None``, plus a reason.
-
-    Parameters: ``obj``: dicts, lists, tuples, numbers (NumPy scalars and arrays too),
-    strings; ``reasons``: optional ``{key: text}`` saying why a figure of that key can be
-    NaN (an infinity is always an overflow). Each dict holding an undefined figure gets a
-    map ``"undefined": {key: reason}`` beside it; an undefined list element is ``None``.
-    """
-    reasons = reasons or {}
-    if hasattr(obj, "tolist") and not isinstance(obj, (str, bytes)):
-        obj = obj.tolist()  # NumPy arrays and scalars
-    if isinstance(obj, bool) or obj is None or isinstance(obj, (str, int)):
-        return obj
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        clean, undefined = {}, {}
-        for key, value in obj.items():
-            if hasattr(value, "tolist"):
-                value = value.tolist()
-            if isinstance(value, float) and not math.isfinite(value):
-                undefined[str(key)] = _why_not_finite(value, reasons, key)
-            clean[str(key)] = strict_json(value, reasons)
-        if undefined:
-            clean[UNDEFINED] = {**clean.get(UNDEFINED, {}), **undefined} if isinstance(clean.get(UNDEFINED), dict) \
-                else undefined
-        return clean
-    if isinstance(obj, (list, tuple)):
-        return [strict_json(v, reasons) for v in obj]
-    raise TypeError(f"strict_json: cannot write a {type(obj).__name__} as JSON")
-
-
-def dumps_strict(obj, reasons: dict | None = None) -> str:
-    """:func:`strict_json` of ``obj`` (``reasons`` as there) as indented JSON text."""
-    return json.dumps(strict_json(obj, reasons), indent=1, allow_nan=False)
-
-
-def write_json_strict(path: Path, data, reasons: dict | None = None) -> Path:
-    """Write ``data`` to ``path`` as strict JSON (see :func:`strict_json`; ``reasons`` as
-    there), atomically (:func:`write_text_atomic`)."""
-    return write_text_atomic(path, dumps_strict(data, reasons))
-
-
 def relative_link(*segments: str) -> str:
     """A link to the file ``segments`` (folder names, then a file name) relative to the page.
 
@@ -548,3 +431,9 @@ def relative_link(*segments: str) -> str:
     if not segments or any(not s or s in (".", "..") or "/" in s for s in map(str, segments)):
         raise ValueError(f"relative_link: each segment must be a plain name, got {segments!r}")
     return "./" + "/".join(quote(str(s), safe="") for s in segments)
+
+
+def write_json_strict(path: Path, data, reasons: dict | None = None) -> Path:
+    """Write ``data`` to ``path`` as strict JSON (see :func:`strict_json`; ``reasons`` as
+    there), atomically (:func:`write_text_atomic`)."""
+    return write_text_atomic(path, dumps_strict(data, reasons))
