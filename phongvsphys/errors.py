@@ -145,3 +145,15 @@ def write_error(exc: BaseException, out, full_only: bool = False) -> WriteError 
     what = {errno.ENOSPC: "the disk is full"}.get(code, "the disk quota is exceeded" if code in _FULL else "")
     kept = f"the previous {out} is kept as it was" if os.path.lexists(out) else "nothing was written"
     return WriteError(code, f"cannot write {out}: {what + ' (' + reason + ')' if what else reason}; {kept}")
+
+
+def exception_line(exc: BaseException) -> str:
+    """``exc``'s message on one line (:func:`one_line`). Mitsuba flattens the
+    traceback of an exception raised in a Python plugin onto the message's one line: keep its
+    context and the final exception only (the part after the last ``File "...", line N, in X``)."""
+    message = str(exc) or type(exc).__name__
+    head, traceback, tail = message.partition("Traceback (most recent call last):")
+    if traceback and "\n" not in tail.strip():
+        final = re.split(r'File "[^"]*", line \d+, in \S+\s*', tail)[-1].strip()
+        message = head.rstrip(" :") + (": " + final if final else "")
+    return one_line(message)

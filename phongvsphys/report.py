@@ -28,10 +28,7 @@ strict JSON, with ``null`` and a reason where a figure is undefined.
 
 from __future__ import annotations
 
-import json
-import math
 import os
-import re
 import shutil
 import subprocess
 import time
@@ -40,19 +37,16 @@ from pathlib import Path
 
 import numpy as np
 
-from . import metrics
-from .errors import WriteError
+from .catalogue import default_scenes, scene_files  # noqa: F401  (re-exported: the commands use them)
+from .errors import WriteError, exception_line
+from .report_images import EXPOSURE_STOPS, _budget_chart, _display_size, _write_images
+from .report_sections import _atlas_section, _brdf_sections
 from .output import (UNDEFINED, check_output_folder, dumps_strict, foreign_entries, relative_link, staged_folder,
                      strict_json, write_error)
 
 #: Film long side and samples per pixel of ``phongvsphys report`` by default, and of ``--quick``.
 DEFAULT_SIZE, DEFAULT_SPP = 64, 16
 QUICK_SIZE, QUICK_SPP = 32, 4
-#: The page shows each render at least this many CSS pixels on its long side (integer upscale,
-#: ``image-rendering: pixelated``, so a pixel stays a pixel).
-DISPLAY_LONG_SIDE = 288
-#: Exposures of the PNG previews, in stops around the exposure match.
-EXPOSURE_STOPS = (-2, -1, 0, 1, 2)
 #: report.json's format; bump when a key changes meaning (report.schema.json describes it).
 SCHEMA_ID = "phongvsphys-report/1"
 #: Files of the page shipped with the package and copied into the report folder.
@@ -79,35 +73,6 @@ NAN_REASONS = {"mean_ratio": "undefined: both sums over the objects are infinite
 # --------------------------------------------------------------------------------------
 # Inputs and the run's facts
 # --------------------------------------------------------------------------------------
-
-def default_scenes() -> list[str]:
-    """The scenes shipped in ``scenes/`` of the source tree (or the current folder's ``scenes/``)."""
-    for base in (Path.cwd() / "scenes", Path(__file__).resolve().parents[1] / "scenes"):
-        found = sorted(str(p) for p in base.glob("*.xml"))
-        if found:
-            return found
-    return []
-
-
-def scene_files(arguments) -> list[str]:
-    """The scene files named by ``arguments`` (paths): a folder means its ``*.xml`` (sorted),
-    anything else is kept as given (a missing file fails later, as that scene's error).
-    No arguments: :func:`default_scenes`. Raises ``ValueError`` when that leaves no scene."""
-    if not arguments:
-        found = default_scenes()
-        if not found:
-            raise ValueError("no scenes given and no scenes/*.xml found")
-        return found
-    paths = []
-    for argument in map(str, arguments):
-        if os.path.isdir(argument):
-            inside = sorted(str(p) for p in Path(argument).glob("*.xml") if p.is_file())
-            if not inside:
-                raise ValueError(f"folder {argument} holds no *.xml scene")
-            paths.extend(inside)
-        else:
-            paths.append(argument)
-    return paths
 
 
 def git_commit(folder: Path | None = None, timeout: float = 5.0) -> str | None:
@@ -138,93 +103,6 @@ def run_facts(seed: int) -> dict:
 # --------------------------------------------------------------------------------------
 # Images and the chart
 # --------------------------------------------------------------------------------------
-
-def _write_png(path: Path, image: np.ndarray) -> None:
-    import mitsuba as mi
-
-    # Synchronously: the folder is swapped in right after, every file must be complete.
-    mi.util.write_bitmap(str(path), np.ascontiguousarray(image), write_async=False)
-
-
-#: CIEDE2000 at which the delta maps saturate (white): far beyond just noticeable (1).
-DELTA_MAP_MAX = 20.0
-
-
-def _delta_map(previous: np.ndarray, current: np.ndarray, scale) -> np.ndarray:
-    """CIEDE2000 map of ``current`` (times its exposure match ``scale``) against ``previous``,
-    in magma false colour (0 black .. :data:`DELTA_MAP_MAX` white) as 8-bit RGB: where a step
-    changes shape or colour, not brightness. In the chart's metric; a FLIP map cost 3x more."""
-    from matplotlib import colormaps
-
-    delta_map, _ = metrics.ciede2000(previous, current * (scale if scale is not None else 1.0))
-    rgb = colormaps["magma"](np.clip(delta_map / DELTA_MAP_MAX, 0.0, 1.0))[..., :3]
-    return (rgb * 255.0 + 0.5).astype(np.uint8)
-
-
-def _write_images(folder: Path, name: str, result) -> list[dict]:
-    """Every step's EXR, its PNG previews and delta map; one entry per step for the page."""
-    import mitsuba as mi
-
-    reference = result.steps[-1].image
-    entries, previous = [], None
-    for step, record in zip(result.steps, [None] + list(result.chain)):
-        exr = f"{step.name}.exr"
-        mi.Bitmap(np.ascontiguousarray(step.image, dtype=np.float32), mi.Bitmap.PixelFormat.RGB).write(
-            str(folder / exr))
-        scale = metrics.exposure_scale(reference, step.image, result.masks.objects)
-        shown = step.image * (scale if scale is not None else 1.0)
-        previews = {}
-        for stop in EXPOSURE_STOPS:
-            png = f"{step.name}@{stop:+d}.png"
-            _write_png(folder / png, shown * 2.0 ** stop)
-            previews[str(stop)] = relative_link(name, png)
-        entry = {"step": step.name, "changes": step.changes, "seconds": step.seconds,
-                 "display_scale": scale, "exr": relative_link(name, exr), "png": previews, "delta": None}
-        if record is not None:
-            delta = f"{step.name}.delta.png"
-            _write_png(folder / delta, _delta_map(previous, step.image, record["delta"].get("exposure_scale")))
-            entry["delta"] = relative_link(name, delta)
-        entries.append(entry)
-        previous = step.image
-    return entries
-
-
-def _budget_chart(path: Path, result) -> None:
-    """The chain as horizontal bars: each step's CIEDE2000 over the objects against the previous
-    step, raw and exposure-matched, with the noise floor as a line (SVG)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    names = [c["step"] for c in result.chain]
-    raw = [c["delta"]["ciede2000"] or 0.0 for c in result.chain]
-    matched = [c["delta"].get("ciede2000_matched") or 0.0 for c in result.chain]
-    y = np.arange(len(names))
-    # Plain subplots_adjust, not constrained layout: the layout solver was most of the old
-    # report's time (about 0.9 s a figure).
-    fig = plt.figure(figsize=(5.6, 0.26 * len(names) + 0.9))
-    ax = fig.add_axes((0.27, 0.75 / (0.26 * len(names) + 0.9), 0.70, 1 - 1.0 / (0.26 * len(names) + 0.9)))
-    ax.barh(y - 0.2, raw, height=0.4, color="#4477aa", label="raw")
-    ax.barh(y + 0.2, matched, height=0.4, color="#ee7733", label="exposure-matched")
-    floor = result.noise_floor.get("ciede2000")
-    if floor is not None:
-        ax.axvline(floor, color="#cc3311", linestyle="--", linewidth=1.2, label=f"noise floor {floor:.2f}")
-    ax.set_yticks(y, [n.replace("_", " ") for n in names], fontsize=8)
-    ax.invert_yaxis()
-    ax.tick_params(axis="x", labelsize=8)
-    ax.set_xlabel("ΔE2000 vs the previous step (mean over object pixels)", fontsize=8)
-    ax.legend(fontsize=7, loc="lower right", frameon=False)
-    # Text as SVG text, not outlines: smaller files, and a third of the drawing time.
-    with plt.rc_context({"svg.fonttype": "none"}):
-        fig.savefig(path, format="svg")
-    plt.close(fig)
-
-
-def _display_size(width: int, height: int) -> tuple[int, int]:
-    """CSS size of a render: an integer multiple of its pixels, at least
-    :data:`DISPLAY_LONG_SIDE` on the long side, aspect ratio kept."""
-    factor = max(1, math.ceil(DISPLAY_LONG_SIDE / max(width, height)))
-    return width * factor, height * factor
 
 
 # --------------------------------------------------------------------------------------
@@ -277,92 +155,6 @@ def _describe_parameters(value) -> str:
     return f"{value['type']}: {parameters}" if "type" in value else parameters
 
 
-def _fmt_rgb(values) -> str:
-    return "/".join(f"{float(v):.3g}" for v in values)
-
-
-#: Columns of the page's fit table -> their keys in ``fit_table.json`` (numbers or null).
-_FIT_COLUMNS = {"n_fit": "fitted_exponent", "n_analytic": "analytic_exponent", "n_free": "unconstrained_exponent",
-                "err_fit": "fit_relative_error", "err_analytic": "analytic_relative_error"}
-
-#: Figures of the image-space fit that the page shows.
-_IMAGE_FIT_FIGURES = ("relative_rmse", "brdf_fit_relative_rmse", "noise_floor_relative_rmse", "flip", "brdf_fit_flip")
-
-
-def _read_fit_table(table: Path) -> tuple[dict | None, str | None]:
-    """The contents of ``fit/fit_table.json`` if it has the shape ``fit --all`` writes, else
-    ``(None, why)``: a damaged table is left out with a note, never a crash."""
-    try:
-        data = json.loads(table.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
-        return None, f"not readable JSON ({type(exc).__name__})"
-    if not isinstance(data, dict):
-        return None, f"a JSON {type(data).__name__}, not an object"
-    rows = data.get("rows", [])
-    if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
-        return None, "'rows' is not a list of objects"
-    for i, row in enumerate(rows):
-        for key in _FIT_COLUMNS.values():
-            if not (row.get(key) is None or _is_number(row[key])):
-                return None, f"row {i}: {key!r} is not a number"
-        for key in ("fitted_diffuse", "fitted_specular"):
-            if not isinstance(row.get(key, []), list) or not all(_is_number(v) for v in row.get(key, [])):
-                return None, f"row {i}: {key!r} is not a list of numbers"
-    if not (data.get("seconds") is None or _is_number(data["seconds"])):
-        return None, "'seconds' is not a number"
-    image_fit = data.get("image_fit")
-    if image_fit is not None and not (isinstance(image_fit, dict) and all(
-            image_fit.get(k) is None or _is_number(image_fit[k]) for k in _IMAGE_FIT_FIGURES)):
-        return None, "'image_fit' is not an object of numbers"
-    return data, None
-
-
-def _atlas_section(out_dir: Path, notes: list) -> list:
-    """The sweeps found under the report's folder (``phongvsphys sweep``), with their atlas
-    (:func:`phongvsphys.sweep.atlas_section`); a sweep that cannot be read is a note."""
-    from .sweep import atlas_section
-
-    try:
-        return atlas_section(out_dir, notes)  # a damaged sweep: a note of its own, the others shown
-    except (ValueError, OSError) as exc:
-        notes.append(f"the sweeps under {out_dir} could not be read: {_one_line(exc)}")
-        return []
-
-
-def _brdf_sections(out_dir: Path) -> dict:
-    """Figures of ``phongvsphys analyze`` and the table of ``phongvsphys fit --all``, if present.
-
-    Both commands write under the same output folder (``analyze/``, ``fit/``); the page
-    shows what they left there, so ``make report`` runs them first. A damaged table is
-    treated as absent, with a one-line note in ``notes``.
-    """
-    sections = {"analysis_figures": [], "fit_figures": [], "fit_rows": [], "image_fit": None, "fit_seconds": None,
-                "notes": []}
-    analyze, fit = out_dir / "analyze", out_dir / "fit"
-    if analyze.is_dir():
-        sections["analysis_figures"] = [relative_link("analyze", p.name) for p in sorted(analyze.glob("*.png"))]
-    if fit.is_dir():
-        sections["fit_figures"] = [relative_link("fit", p.name) for p in sorted(fit.glob("*.png"))]
-        table = fit / "fit_table.json"
-        data, damage = _read_fit_table(table) if table.is_file() else ({}, None)
-        if damage:
-            sections["notes"].append(f"{table} is damaged ({damage}); the fit table is left out")
-            data = {}
-        for row in data.get("rows", []):
-            why = row.get(UNDEFINED) if isinstance(row.get(UNDEFINED), dict) else {}
-            sections["fit_rows"].append({
-                "target": str(row.get("target", "")), "lobe": str(row.get("lobe", "")),
-                "kd": _fmt_rgb(row.get("fitted_diffuse", [])), "ks": _fmt_rgb(row.get("fitted_specular", [])),
-                **{column: row.get(key) for column, key in _FIT_COLUMNS.items()},
-                UNDEFINED: {column: str(why[key]) for column, key in _FIT_COLUMNS.items() if key in why}})
-        image_fit = data.get("image_fit")
-        if isinstance(image_fit, dict):
-            sections["image_fit"] = {k: image_fit.get(k) for k in _IMAGE_FIT_FIGURES}
-            sections["image_fit"]["target"] = str(image_fit.get("target", ""))
-        sections["fit_seconds"] = data.get("seconds")
-    return sections
-
-
 # --------------------------------------------------------------------------------------
 # The report
 # --------------------------------------------------------------------------------------
@@ -383,18 +175,7 @@ def _scene_name(path: str, taken: set) -> str:
     return name
 
 
-def _one_line(exc: BaseException) -> str:
-    """``exc``'s message on one line (:func:`phongvsphys.errors.one_line`). Mitsuba flattens the
-    traceback of an exception raised in a Python plugin onto the message's one line: keep its
-    context and the final exception only (the part after the last ``File "...", line N, in X``)."""
-    from .errors import one_line
-
-    message = str(exc) or type(exc).__name__
-    head, traceback, tail = message.partition("Traceback (most recent call last):")
-    if traceback and "\n" not in tail.strip():
-        final = re.split(r'File "[^"]*", line \d+, in \S+\s*', tail)[-1].strip()
-        message = head.rstrip(" :") + (": " + final if final else "")
-    return one_line(message)
+_one_line = exception_line  # its former name here
 
 
 def _check_stand_in_ids(stand_ins: dict | None, scenes) -> None:

@@ -74,7 +74,10 @@ def test_item2_write_error_in_a_scenes_images_keeps_the_old_report(tmp_path, mon
     assert cli.main(["report", str(scene), *TINY_ARGS, "-o", str(out)]) == 0
     before = snapshot(out)
     capsys.readouterr()
-    monkeypatch.setattr(report, target, fake)
+    from phongvsphys import report_images
+
+    # Where the page's code looks the writer up: the images module, and the report for the chart.
+    monkeypatch.setattr(report_images if target == "_write_png" else report, target, fake)
     assert cli.main(["report", str(scene), *TINY_ARGS, "-o", str(out)]) in (1, 2)
     line = one_error_line(capsys.readouterr().err)
     assert needle in line and str(out) in line, line

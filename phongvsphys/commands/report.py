@@ -8,7 +8,7 @@ from typing import List, Optional
 
 import typer
 
-from ..report import default_scenes  # noqa: F401 - `phongvsphys scenes` lists the same scenes
+from ..catalogue import default_scenes  # noqa: F401 - `phongvsphys scenes` lists the same scenes
 
 
 def register(app: typer.Typer) -> None:

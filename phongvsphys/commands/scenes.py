@@ -12,7 +12,7 @@ from pathlib import Path
 
 import typer
 
-from .report import default_scenes
+from ..catalogue import default_scenes
 
 _COMMENT = re.compile(r"<!--(.*?)-->", re.S)
 # A sentence ends at a full stop (not an ellipsis) followed by a space or the end; a closing
