@@ -4,8 +4,8 @@ no way back.
 
 - no import cycles between the package's modules;
 - nothing but the CLI imports :mod:`phongvsphys.cli` or :mod:`phongvsphys.commands`;
-- :mod:`phongvsphys.model`, where the formulas live, and :mod:`phongvsphys.materials` import
-  nothing of the package but the model.
+- :mod:`phongvsphys.model` (a package), where the formulas live, and :mod:`phongvsphys.materials`
+  import nothing of the package but the model.
 """
 
 from __future__ import annotations
@@ -97,7 +97,13 @@ def test_only_the_cli_imports_the_cli():
     assert {m: t for m, t in offenders.items() if t} == {}
 
 
+def _in_model(name: str) -> bool:
+    return name == "phongvsphys.model" or name.startswith("phongvsphys.model.")
+
+
 def test_the_model_and_the_material_type_are_leaves():
     graph = import_graph()
-    assert graph["phongvsphys.model"] == set()
-    assert graph["phongvsphys.materials"] <= {"phongvsphys.model"}
+    model = {m: sorted(t for t in targets if not _in_model(t)) for m, targets in graph.items() if _in_model(m)}
+    assert set(model) >= {"phongvsphys.model", "phongvsphys.model.terms", "phongvsphys.model.lobes"}
+    assert {m: t for m, t in model.items() if t} == {}
+    assert all(_in_model(t) for t in graph["phongvsphys.materials"])

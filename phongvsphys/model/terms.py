@@ -1,0 +1,147 @@
+"""The lecture's terms, one function each: reflection, the half vector, Lambert's cosine, the
+clamped power of a lobe, distance attenuation, spot falloffs, and the cosine-power sampling
+the lobes use. Conventions as stated in :mod:`phongvsphys.model`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import drjit as dr
+
+
+INV_PI = 1.0 / math.pi
+
+
+INV_TWO_PI = 0.5 / math.pi
+
+
+def _vector3(x, y, z):
+    """A 3-vector of the active Mitsuba variant's type (scalar or JIT array)."""
+    import mitsuba as mi
+    return mi.Vector3f(x, y, z)
+
+
+def _local_normal():
+    """The normal of the local shading frame, ``+z``, in the active variant's vector type."""
+    return _vector3(0.0, 0.0, 1.0)
+
+
+def _frame_to_world(axis, local):
+    """The vector ``local``, given in a frame whose ``+z`` is the unit ``axis``, in the coordinates of ``axis``."""
+    import mitsuba as mi
+    return mi.Frame3f(axis).to_world(local)
+
+
+def reflect(light_dir, normal):
+    """Mirror ``light_dir`` about ``normal``: ``R = 2 (N.L) N - L``.
+
+    Parameter ``light_dir``: unit vector L towards the light. Parameter ``normal``: unit N.
+    Returns R, which makes the same angle with N as L, in the plane of N and L.
+    """
+    return 2.0 * dr.dot(normal, light_dir) * normal - light_dir
+
+
+def half_vector(light_dir, view_dir):
+    """Blinn's half vector ``H = (L + V) / |L + V|`` (zero when L = -V)."""
+    h = light_dir + view_dir
+    return h * dr.rsqrt(dr.maximum(dr.squared_norm(h), 1e-30))
+
+
+def lambert(normal, light_dir):
+    """Lambert's cosine law: ``(N.L)+``, the cosine of the angle of incidence, clamped."""
+    return dr.maximum(dr.dot(normal, light_dir), 0.0)
+
+
+def clamped_power(cosine, exponent):
+    """``((cosine)+)^exponent``, defined as 0 where ``cosine <= 0`` (even for exponent 0).
+
+    Written with a select so that ``0^0``, ``log(0)`` and huge exponents never give NaN.
+    """
+    c = dr.clip(cosine, 0.0, 1.0)
+    return dr.select(cosine > 0.0, dr.power(dr.maximum(c, 1e-30), exponent), 0.0)
+
+
+def phong_lobe(view_dir, reflected_dir, exponent):
+    """Phong's specular lobe ``((V.R)+)^n`` (Phong 1975)."""
+    return clamped_power(dr.dot(view_dir, reflected_dir), exponent)
+
+
+def blinn_lobe(normal, half_dir, exponent):
+    """Blinn's specular lobe ``((N.H)+)^n`` (Blinn 1977)."""
+    return clamped_power(dr.dot(normal, half_dir), exponent)
+
+
+def distance_attenuation(distance, c1=1.0, c2=0.0, c3=0.0):
+    """The lecture's ``f_att = 1/(c1 + c2 d + c3 d^2)`` (OpenGL: k_c, k_l, k_q).
+
+    ``(0, 0, 1)`` is the physical inverse-square law.
+    """
+    return dr.rcp(c1 + c2 * distance + c3 * distance * distance)
+
+
+def spot_falloff_opengl(cos_angle, cutoff_deg, exponent):
+    """OpenGL's spotlight factor: ``(cos a)^e`` inside the cone, 0 outside, 1 if not a spot.
+
+    Parameter ``cos_angle``: cosine of the angle between the spot axis and the direction
+    from the light to the point (``-L.s`` in the spec). ``cutoff_deg``: the cutoff angle in
+    degrees, 0..90, or 180 meaning "not a spotlight" (factor 1 everywhere). ``exponent``: e.
+    """
+    cos_cutoff = dr.cos(cutoff_deg * (math.pi / 180.0))
+    cone = dr.select(cos_angle >= cos_cutoff, dr.power(dr.maximum(cos_angle, 1e-30), exponent), 0.0)
+    return dr.select(cutoff_deg >= 180.0, 1.0, cone)
+
+
+def spot_falloff_mitsuba(cos_angle, cutoff, beam_width):
+    """Mitsuba 3's ``spot`` falloff: 1 inside ``beam_width``, linear in angle to 0 at ``cutoff``.
+
+    Parameters: ``cos_angle`` as in :func:`spot_falloff_opengl`; ``cutoff`` and
+    ``beam_width`` in radians, ``beam_width < cutoff``.
+    """
+    angle = dr.acos(dr.clip(cos_angle, -1.0, 1.0))
+    ramp = (cutoff - angle) / (cutoff - beam_width)
+    inside = dr.select(cos_angle >= dr.cos(beam_width), 1.0, ramp)
+    return dr.select(cos_angle > dr.cos(cutoff), inside, 0.0)
+
+
+def sample_cosine_power(sample, exponent):
+    """Sample a direction around +z with density proportional to ``cos^n`` (Lafortune 1994).
+
+    ``cos a = u1^(1/(n+1))``, ``phi = 2 pi u2``. Parameter ``sample``: a 2D uniform sample.
+    Returns ``(direction, pdf)`` with ``pdf = (n+1)/(2 pi) cos^n a`` per unit solid angle.
+    """
+    cos_a = dr.power(dr.maximum(sample.x, 1e-30), dr.rcp(exponent + 1.0))
+    sin_a = dr.safe_sqrt(1.0 - cos_a * cos_a)
+    sin_phi, cos_phi = dr.sincos(2.0 * math.pi * sample.y)
+    direction = _vector3(sin_a * cos_phi, sin_a * sin_phi, cos_a)
+    return direction, cosine_power_pdf(cos_a, exponent)
+
+
+def cosine_power_pdf(cosine, exponent):
+    """Density of :func:`sample_cosine_power`: ``(n+1)/(2 pi) ((cos)+)^n``."""
+    return (exponent + 1.0) * INV_TWO_PI * clamped_power(cosine, exponent)
+
+
+def reflect_about(direction, axis):
+    """Mirror ``direction`` about the unit ``axis``: ``2 (d.a) a - d`` (same as :func:`reflect`)."""
+    return reflect(direction, axis)
+
+
+def half_vector_jacobian(cos_view_half):
+    """``d omega_h / d omega_o = 1 / (4 |V.H|)``: converts a half-vector pdf to one over L."""
+    return dr.rcp(4.0 * dr.maximum(dr.abs(cos_view_half), 1e-30))
+
+
+def diffuse_brdf():
+    """The Lambertian BRDF per unit ``k_d``: ``1/pi`` (so that albedo = k_d)."""
+    return INV_PI
+
+
+def opengl_power(base, exponent):
+    """OpenGL's ``(x (.) 1)^e`` as the fixed-function lighting equation uses it: ``(max(x, 0))^e``
+    with the spec's rule ``0^0 = 1`` (OpenGL 2.1 spec, section 2.1.1).
+
+    It differs from :func:`clamped_power` only at ``exponent == 0`` where ``x <= 0``: there
+    this gives 1 (GL's shininess-0 highlight covers the whole lit side), that gives 0.
+    """
+    return dr.select(exponent == 0.0, 1.0, clamped_power(base, exponent))
