@@ -107,3 +107,12 @@ def test_the_model_and_the_material_type_are_leaves():
     assert set(model) >= {"phongvsphys.model", "phongvsphys.model.terms", "phongvsphys.model.lobes"}
     assert {m: t for m, t in model.items() if t} == {}
     assert all(_in_model(t) for t in graph["phongvsphys.materials"])
+
+
+#: A module of more lines holds more than one concept (issue 21): split it by concept.
+MAX_MODULE_LINES = 450
+
+
+def test_no_module_is_over_the_size_of_one_concept():
+    sizes = {name: len(path.read_text(encoding="utf-8").splitlines()) for name, path in _modules().items()}
+    assert {name: n for name, n in sizes.items() if n > MAX_MODULE_LINES} == {}
