@@ -18,6 +18,7 @@ from urllib.parse import unquote, urljoin
 
 import numpy as np
 import pytest
+from helpers import one_error_line, snapshot
 
 from phongvsphys import backend, cli, error_budget, output, report
 from phongvsphys.report import build_report
@@ -40,18 +41,6 @@ def without_emitters(text: str) -> str:
         start = text.index("<emitter")
         text = text[:start] + text[text.index("</emitter>", start) + len("</emitter>"):]
     return text
-
-
-def snapshot(folder: Path) -> dict:
-    """Every file under ``folder`` with its bytes: equal snapshots mean nothing changed."""
-    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
-
-
-def one_error_line(stderr: str) -> str:
-    assert "Traceback" not in stderr, stderr
-    errors = [line for line in stderr.splitlines() if line.startswith("phongvsphys: error: ")]
-    assert len(errors) == 1, stderr
-    return errors[0]
 
 
 def run_child(code: str, env: dict, timeout: float = 300):

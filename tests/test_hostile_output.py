@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers import one_error_line, snapshot
 
 from phongvsphys import cli, output, report
 
@@ -26,18 +27,6 @@ def write_scene(folder: Path, name: str = "point.xml", text: str = POINT_SCENE) 
     path = folder / name
     path.write_text(text)
     return path
-
-
-def snapshot(folder: Path) -> dict:
-    """Every file under ``folder`` with its bytes: equal snapshots mean nothing changed."""
-    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
-
-
-def one_error_line(stderr: str) -> str:
-    assert "Traceback" not in stderr, stderr
-    errors = [line for line in stderr.splitlines() if line.startswith("phongvsphys: error: ")]
-    assert len(errors) == 1, stderr
-    return errors[0]
 
 
 def leftovers(folder: Path) -> list:
@@ -105,7 +94,6 @@ def test_item2_full_disk_while_writing_the_page_keeps_the_old_report(tmp_path, m
     assert "the disk is full" in line and str(out) in line, line
     assert snapshot(out) == before
     assert not leftovers(tmp_path)
-
 
 
 @pytest.mark.parametrize("fake", [_mitsuba_disk_full, _python_write_error(errno.ENOSPC)])

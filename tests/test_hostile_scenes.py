@@ -15,6 +15,7 @@ import phongvsphys  # noqa: F401  (first: libLLVM choice)
 import mitsuba as mi
 import numpy as np
 import pytest
+from helpers import one_error_line
 
 from phongvsphys import cli, scene_io, scene_xml
 from phongvsphys.errors import UserError
@@ -27,13 +28,6 @@ def run(argv, capsys):
     status = cli.main(argv)
     captured = capsys.readouterr()
     return status, captured.out, captured.err
-
-
-def one_error_line(stderr: str) -> str:
-    assert "Traceback" not in stderr, stderr
-    errors = [line for line in stderr.splitlines() if line.startswith("phongvsphys: error: ")]
-    assert len(errors) == 1, stderr
-    return errors[0]
 
 
 def ids_of(path: Path) -> dict:
