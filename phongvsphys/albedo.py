@@ -12,6 +12,7 @@ from functools import lru_cache
 import numpy as np
 
 from .microfacet import ALPHA_RANGE, _check_distribution, dielectric_eta_from_f0
+from .versions import source_hash
 
 
 #: Monte Carlo samples per albedo measurement of the stand-in solver (standard error of
@@ -105,7 +106,8 @@ class _MeasuredAlbedos:
     """Measured albedos kept across runs (:func:`phongvsphys.backend.cache_dir`, ``albedo.json``):
     each measurement loads a Mitsuba BSDF whose constructor tabulates it (~60 ms), and a
     report needs about a hundred. Keyed by what the figure depends on: the quantity, its
-    parameters, the Mitsuba version, the variant and the sample count. A damaged file counts
+    parameters, the Mitsuba version, the variant, the sample count and the source of the code
+    that measures it (:func:`phongvsphys.versions.source_hash`). A damaged file counts
     as empty; a damaged entry (not ``count`` finite albedos in [0, 1], give or take the
     measurement's noise) is measured again, with a warning naming the file."""
 
@@ -144,7 +146,7 @@ class _MeasuredAlbedos:
 
         import mitsuba as mi
 
-        full = f"{key}|mitsuba {mi.__version__}|{mi.variant()}|{SOLVER_SAMPLES}"
+        full = f"{key}|mitsuba {mi.__version__}|{mi.variant()}|{SOLVER_SAMPLES}|{source_hash('phongvsphys.albedo')}"
         values = self._load()
         if full in values and not self._sound(values[full], count):
             warnings.warn(f"phongvsphys: the albedo cache {self._file()} held a damaged entry "

@@ -10,44 +10,20 @@ no way back.
 
 from __future__ import annotations
 
-import ast
 from pathlib import Path
+
+from phongvsphys import versions
 
 PACKAGE = Path(__file__).resolve().parents[1] / "phongvsphys"
 
 
 def _modules() -> dict[str, Path]:
-    modules = {}
-    for path in PACKAGE.rglob("*.py"):
-        parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
-        modules[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
-    return modules
+    return versions._package_modules(PACKAGE)
 
 
 def import_graph() -> dict[str, set[str]]:
-    """Module -> the package's modules it imports (a name imported from a package counts as
-    the submodule of that name where there is one, else as the package)."""
-    modules = _modules()
-
-    def known(name: str) -> str:
-        while name and name not in modules:
-            name = name.rpartition(".")[0]
-        return name
-
-    graph = {}
-    for name, path in modules.items():
-        here = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
-        targets = set()
-        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-            if isinstance(node, ast.ImportFrom):
-                base = ".".join(here[:len(here) - node.level + 1] + ([node.module] if node.module else [])) \
-                    if node.level else (node.module or "")
-                if base.split(".")[0] == PACKAGE.name:
-                    targets |= {known(f"{base}.{alias.name}") for alias in node.names}
-            elif isinstance(node, ast.Import):
-                targets |= {known(alias.name) for alias in node.names if alias.name.split(".")[0] == PACKAGE.name}
-        graph[name] = {t for t in targets if t and t != name}
-    return graph
+    """Module -> the package's modules it imports (:func:`phongvsphys.versions.import_graph`)."""
+    return versions.import_graph(PACKAGE)
 
 
 def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:

@@ -21,7 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..versions import installed_version
+from ..versions import installed_version, source_hash
+
+#: The modules whose code (with all they import) computes what this cache holds: the fits, and
+#: the ``phong`` plugin they fit (registered with Mitsuba, so no module imports it).
+FIT_SOURCES = ("phongvsphys.fitting", "phongvsphys.plugins.phong", "phongvsphys.commands.fit")
 
 
 def default_cache_dir() -> Path:
@@ -45,13 +49,13 @@ def target_fingerprint(spec) -> str:
 
 
 def cache_key(kind: str, **inputs) -> str:
-    """A hex digest of ``kind`` (what is cached) and the JSON of ``inputs``, with the versions
-    of phongvsphys, mitsuba and drjit and the active variant added."""
+    """A hex digest of ``kind`` (what is cached) and the JSON of ``inputs``, with the source of
+    the code that computes a fit (:data:`FIT_SOURCES` and what it imports), the versions of
+    mitsuba and drjit and the active variant added."""
     import mitsuba as mi
 
-    from .. import __version__
-
-    payload = {"kind": kind, "inputs": inputs, "phongvsphys": __version__, "mitsuba": installed_version("mitsuba"),
+    payload = {"kind": kind, "inputs": inputs, "source": source_hash(*FIT_SOURCES),
+               "mitsuba": installed_version("mitsuba"),
                "drjit": installed_version("drjit"), "variant": mi.variant()}
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:32]
 

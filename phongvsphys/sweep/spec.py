@@ -52,6 +52,9 @@ MAX_POINTS = 100_000
 NAME_PARAMETERS = {"material": MATERIALS, "light": LIGHTS, "conductor": None}
 #: --quick: every point at this size and sample count.
 QUICK = {"size": 16, "spp": 4}
+#: The modules whose code computes a point's record (with all they import), and the ``phong``
+#: plugin the budget renders with: a point is keyed by their source.
+POINT_SOURCES = ("phongvsphys.sweep.point", "phongvsphys.plugins.phong")
 TOP_LEVEL_KEYS = ("title", "seed", "steps", "base", "sampling", "axes")
 
 
@@ -107,14 +110,20 @@ class Spec:
         file's path and the hash of its bytes (a changed file is a different scene)."""
         if self.probe is not None:
             return {"probe": self.probe}
-        with open(self.scene, "rb") as f:
-            return {"scene": self.scene, "sha256": hashlib.sha256(f.read()).hexdigest()}
+        digest = hashlib.sha256()
+        with open(self.scene, "rb") as f:  # in blocks: a scene file may be larger than memory
+            for block in iter(lambda: f.read(1 << 20), b""):
+                digest.update(block)
+        return {"scene": self.scene, "sha256": digest.hexdigest()}
 
     def points(self, quick: bool = False) -> list:
         """The sweep's points (a list of :class:`Point`), in a fixed order. ``quick``: every
         point at :data:`QUICK`'s size and sample count (the axes ``size``/``spp`` dropped)."""
-        from .. import __version__
+        from ..versions import source_hash
 
+        # A point's record is computed by the budget's code: its source keys the point, so a
+        # change of that code recomputes the points (the version number would not change).
+        code = source_hash(*POINT_SOURCES)
         axes = {k: v for k, v in self.axes.items() if not (quick and k in QUICK)}
         rows = self._grid(axes) if self.method == "grid" else self._sample(axes)
         identity = self.scene_identity()
@@ -122,7 +131,7 @@ class Spec:
         for row in rows:
             params = {**self.base, **row, **(QUICK if quick else {})}
             params = {k: (int(round(v)) if k in INTEGER_PARAMETERS and v is not None else v) for k, v in params.items()}
-            key = point_key(identity, params, self.steps, self.seed, __version__)
+            key = point_key(identity, params, self.steps, self.seed, code)
             if key not in seen:  # a list axis sampled twice at the same value is one point
                 seen.add(key)
                 points.append(Point(len(points), params, key))
@@ -157,7 +166,8 @@ class Spec:
 
 def point_key(scene_identity: dict, params: dict, steps, seed: int, version: str) -> str:
     """The hash that identifies a point's record: the scene, every parameter, the steps
-    recorded, the seed and the package version (a new version recomputes)."""
+    recorded, the seed and ``version``, the source hash of the code that computes it
+    (:data:`POINT_SOURCES`: a change of that code recomputes)."""
     text = json.dumps({"scene": scene_identity, "params": params, "steps": list(steps), "seed": seed,
                        "version": version}, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:20]
