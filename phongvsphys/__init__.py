@@ -15,7 +15,8 @@ _configure_llvm()
 
 from .backend import default_variant, llvm_status, set_variant  # noqa: E402
 
-__version__ = "0.1.0"
+from .versions import PACKAGE_VERSION as __version__  # noqa: E402
+
 __all__ = ["set_variant", "default_variant", "llvm_status", "__version__", "shade", "render_hack", "budget",
            "render_step", "Budget", "Factors", "Material", "AmbientLight", "DirectionalLight", "PointLight",
            "SpotLight", "AreaLight"]

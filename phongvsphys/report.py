@@ -94,7 +94,7 @@ def run_facts(seed: int) -> dict:
     import drjit as dr
     import mitsuba as mi
 
-    from . import __version__
+    from .versions import PACKAGE_VERSION as __version__
 
     return {"phongvsphys": __version__, "mitsuba": mi.__version__, "drjit": dr.__version__,
             "variant": mi.variant(), "commit": git_commit(), "seed": int(seed)}

@@ -11,6 +11,9 @@ from functools import lru_cache
 from importlib import metadata
 from pathlib import Path
 
+#: The package's version (``phongvsphys.__version__``), as pyproject.toml states it.
+PACKAGE_VERSION = "0.1.0"
+
 
 def installed_version(name: str, missing: str | None = None) -> str | None:
     """The installed version of the distribution ``name`` (e.g. ``"mitsuba"``), or ``missing``."""
@@ -22,12 +25,10 @@ def installed_version(name: str, missing: str | None = None) -> str | None:
 
 def version_line() -> str:
     """``phongvsphys X.Y.Z (mitsuba A, drjit B)``: what ``phongvsphys --version`` prints."""
-    from . import __version__
-
     def shown(name: str) -> str:
         return installed_version(name, "not installed")
 
-    return f"phongvsphys {__version__} (mitsuba {shown('mitsuba')}, drjit {shown('drjit')})"
+    return f"phongvsphys {PACKAGE_VERSION} (mitsuba {shown('mitsuba')}, drjit {shown('drjit')})"
 
 
 def _package_modules(package_dir: Path) -> dict[str, Path]:

@@ -75,7 +75,7 @@ def run_point(task: dict) -> dict:
     ``variant`` (``None``: the best available on this worker), ``threads`` (Dr.Jit threads;
     ``None``: see :func:`_configure`).
     """
-    from .. import __version__
+    from ..versions import PACKAGE_VERSION as __version__
 
     started = time.perf_counter()
     params = task["params"]

@@ -76,7 +76,7 @@ def _tasks(spec: Spec, points, variant, threads) -> list:
 
 def manifest(spec: Spec, points, quick: bool) -> dict:
     """The sweep's description written beside its data (``sweep.json``)."""
-    from .. import __version__
+    from ..versions import PACKAGE_VERSION as __version__
 
     return {"title": spec.title, "spec_path": os.path.abspath(spec.path) if spec.path else None,
             "spec": spec.text, "probe": spec.probe, "scene": spec.scene, "axes": list(spec.axis_names),
