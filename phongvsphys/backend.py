@@ -159,8 +159,9 @@ def _version_tuple(text: str) -> tuple[int, ...]:
 
 def known_to_fail(library: str | None) -> bool:
     """Whether ``library`` (``None``: drjit's default choice) is a libLLVM that this drjit is
-    known to abort on or refuse: major < 16 with drjit >= 1.5 (``llvm.minimum`` lowering),
-    < 15 with drjit >= 1.4 (see references.md)."""
+    known to abort on or refuse: major < 16 with drjit >= 1.5 (it emits ``llvm.minimum`` /
+    ``llvm.maximum``, which LLVM 14 and 15 cannot select: "LLVM ERROR: Cannot select ...
+    fminimum"), < 15 with drjit >= 1.4 (its minimum supported LLVM)."""
     target = library if library is not None else _default_library()
     if target is None:
         return False

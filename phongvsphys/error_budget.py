@@ -330,7 +330,7 @@ def budget(scene, width: int | None = None, height: int | None = None, spp: int 
     for name, (side, integrator) in MITSUBA_STEPS.items():
         target = phong_scene if side == "phong" else physical_scene
         t0 = time.perf_counter()
-        # direct keeps emitter_samples = 1: in Mitsuba 3.9.1 more multiplies delta lights (issue #1861).
+        # direct keeps emitter_samples = 1: in Mitsuba 3.9.1 more multiplies delta lights (Mitsuba issue #1861 on GitHub).
         image = _mitsuba_render(target, integrator, source.spp, int(seed))
         steps.append(Step(name, STEPS[name], image, time.perf_counter() - t0))
         say(f"{name}: {steps[-1].seconds:.2f} s")

@@ -14,7 +14,7 @@ into opaque Dr.Jit values when it shades. Conventions, stated once:
   outside 0..90 and not 180, NaN or infinity) raise ``ValueError`` naming the argument and
   the value.
 
-The lecture (``seed/lighting-lecture.txt``) names the light kinds: ambient, directional,
+The lecture on lighting names the light kinds: ambient, directional,
 point, spot ("point sources whose intensity falls off directionally") and area lights
 ("a 2-D emissive surface, usually a disc or polygon").
 """

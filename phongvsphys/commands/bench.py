@@ -1,4 +1,4 @@
-"""``phongvsphys bench``: the evaluator's speed against NumPy and the memory bound (issue 3, section 5)."""
+"""``phongvsphys bench``: the evaluator's speed against NumPy and the memory bound."""
 
 from __future__ import annotations
 

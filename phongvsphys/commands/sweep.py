@@ -1,4 +1,4 @@
-"""``phongvsphys sweep``: the error budget over a sweep's points, locally or on Dask, and its atlas (issue 12)."""
+"""``phongvsphys sweep``: the error budget over a sweep's points, locally or on Dask, and its atlas."""
 
 from __future__ import annotations
 

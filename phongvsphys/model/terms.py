@@ -67,11 +67,6 @@ def phong_lobe(view_dir, reflected_dir, exponent):
     return clamped_power(dr.dot(view_dir, reflected_dir), exponent)
 
 
-def blinn_lobe(normal, half_dir, exponent):
-    """Blinn's specular lobe ``((N.H)+)^n`` (Blinn 1977)."""
-    return clamped_power(dr.dot(normal, half_dir), exponent)
-
-
 def distance_attenuation(distance, c1=1.0, c2=0.0, c3=0.0):
     """The lecture's ``f_att = 1/(c1 + c2 d + c3 d^2)`` (OpenGL: k_c, k_l, k_q).
 
