@@ -548,3 +548,85 @@ def test_new_light_and_material_values_reuse_the_compiled_kernels(convention):
         assert not {k["hash"] for k in _jit_kernels()} <= first_hashes
     finally:
         dr.set_flag(dr.JitFlag.KernelHistory, False)
+
+
+# --------------------------------------------------------------------------------------
+# The environment estimator against closed forms
+# --------------------------------------------------------------------------------------
+
+def _points_under_the_sky(count=256, seed=3):
+    """Points on the plane z = 0 with normal +z, viewed from random directions above."""
+    rng = np.random.default_rng(seed)
+    position = np.column_stack([rng.uniform(-1, 1, count), rng.uniform(-1, 1, count), np.zeros(count)])
+    view = rng.normal(size=(count, 3))
+    view[:, 2] = np.abs(view[:, 2]) + 0.3
+    eye = position + 3.0 * view / np.linalg.norm(view, axis=1, keepdims=True)
+    return position, np.tile(UP, (count, 1)), eye
+
+
+def _nothing_blocks(points, to_light, distance):
+    return dr.full(mi.Bool, True, dr.width(points))
+
+
+def test_the_occluded_environment_with_nothing_in_the_way_is_the_unoccluded_closed_form():
+    """Monte Carlo (the BSDF's mixture sampling) of ``I_a int f (N.L) dL`` with every direction
+    visible equals its closed form, ``I_a s (k_d + k_s a(N.V))`` (the tabulated albedo of the
+    normalised lobe), to within the estimate's own noise: the estimator is unbiased."""
+    position, normal, eye = _points_under_the_sky()
+    material = Material(0.3, (0.5, 0.3, 0.2), 0.4, 30.0, lobe="blinn")
+    light = [AmbientLight((1.0, 0.8, 0.6))]
+    closed = shade(position, normal, eye, material, light, Factors(environment=True))
+    estimate = shade(position, normal, eye, material, light, Factors(environment=True, occlusion=True),
+                     visibility=_nothing_blocks, seed=1, env_samples=4096)
+    # Per point the estimate is within 2.5% (its noise at 4096 samples); over the 256 points
+    # its mean is within 3e-4 of the closed form for three seeds (1, 5, 9): 2e-3 leaves room.
+    assert np.all(closed > 0.05)
+    np.testing.assert_allclose(estimate.mean(axis=0), closed.mean(axis=0), rtol=2e-3)
+    assert np.abs(estimate - closed).max() < 0.05 * closed.max()
+
+
+def test_a_half_space_blocker_leaves_half_of_the_ambient_light():
+    """Without the environment factor, occlusion scales ``k_a I_a`` by the visible fraction
+    ``(1/pi) int V (N.L) dL``. A blocker of every direction with x > 0 hides exactly half of
+    the cosine-weighted hemisphere (by symmetry about the plane x = 0), whatever the BSDF's
+    sampling: the fraction is 0.5."""
+    position, normal, eye = _points_under_the_sky()
+    material = Material(0.3, 0.5, 0.4, 30.0, lobe="phong")
+    light = [AmbientLight(1.0)]
+
+    def wall_at_positive_x(points, to_light, distance):
+        return to_light.x <= 0.0
+
+    lecture = shade(position, normal, eye, material, light)
+    occluded = shade(position, normal, eye, material, light, Factors(occlusion=True),
+                     visibility=wall_at_positive_x, seed=2, env_samples=1024)
+    np.testing.assert_allclose(lecture, 0.3)  # k_a I_a
+    assert float(occluded.mean()) == pytest.approx(0.15, rel=1e-2)
+    everything = shade(position, normal, eye, material, light, Factors(occlusion=True),
+                       visibility=_nothing_blocks, seed=2, env_samples=1024)
+    assert float(everything.mean()) == pytest.approx(0.3, rel=1e-2)
+
+
+@pytest.mark.parametrize("names", [(), ("radiometric",), ("inverse_square", "shadows"),
+                                   ("normalised_lobe", "environment", "light_shapes"), Factors.names()])
+def test_factors_switched_in_the_kernel_equal_factors_decided_in_python(names):
+    """``traced=True`` switches each factor by a select inside one compiled kernel (what the
+    Shapley values' 128 combinations share); it must give what deciding the same factors in
+    Python gives, term by term, under every kind of light."""
+    rng = np.random.default_rng(11)
+    position = rng.uniform(-1, 1, size=(64, 3))
+    normal = rng.normal(size=(64, 3))
+    material = Material(0.2, (0.6, 0.4, 0.3), 0.3, 25.0, lobe="blinn")
+    lights = [AmbientLight(0.3), PointLight((0.5, 2.0, 2.0), 6.0, attenuation=(1.0, 0.1, 0.05)),
+              SpotLight((0.0, 3.0, 0.5), (0.0, -1.0, 0.0), 8.0, cutoff_deg=40.0, beam_width_deg=25.0),
+              DirectionalLight((-0.3, -1.0, -0.4), 0.8),
+              AreaLight.rectangle((0.0, 0.0, 2.5), (0.5, 0.0, 0.0), (0.0, 0.5, 0.0), 3.0, samples=16)]
+
+    def half_blocked(points, to_light, distance):
+        return points.x + to_light.y > 0.0
+
+    decided = shade(position, normal, (0.0, 0.5, 4.0), material, lights, Factors.from_names(names),
+                    visibility=half_blocked)
+    traced = shade(position, normal, (0.0, 0.5, 4.0), material, lights, Factors.from_names(names, traced=True),
+                   visibility=half_blocked)
+    np.testing.assert_allclose(traced, decided, rtol=1e-5, atol=1e-6)

@@ -51,14 +51,70 @@ def test_metrics_are_zero_for_identical_images_and_grow_with_difference():
     assert large.mean_ratio == pytest.approx(1.5, rel=1e-5)
 
 
-def test_ciede2000_matches_colour_science_on_a_uniform_patch():
+SHARMA_2005 = [
+    # (L1, a1, b1, L2, a2, b2, dE00): Sharma, Wu & Dalal 2005, Table 1
+    (50.0000, 2.6772, -79.7751, 50.0000, 0.0000, -82.7485, 2.0425),
+    (50.0000, 3.1571, -77.2803, 50.0000, 0.0000, -82.7485, 2.8615),
+    (50.0000, 2.8361, -74.0200, 50.0000, 0.0000, -82.7485, 3.4412),
+    (50.0000, -1.3802, -84.2814, 50.0000, 0.0000, -82.7485, 1.0000),
+    (50.0000, -1.1848, -84.8006, 50.0000, 0.0000, -82.7485, 1.0000),
+    (50.0000, -0.9009, -85.5211, 50.0000, 0.0000, -82.7485, 1.0000),
+    (50.0000, 0.0000, 0.0000, 50.0000, -1.0000, 2.0000, 2.3669),
+    (50.0000, -1.0000, 2.0000, 50.0000, 0.0000, 0.0000, 2.3669),
+    (50.0000, 2.4900, -0.0010, 50.0000, -2.4900, 0.0009, 7.1792),
+    (50.0000, 2.4900, -0.0010, 50.0000, -2.4900, 0.0010, 7.1792),
+    (50.0000, 2.4900, -0.0010, 50.0000, -2.4900, 0.0011, 7.2195),
+    (50.0000, 2.4900, -0.0010, 50.0000, -2.4900, 0.0012, 7.2195),
+    (50.0000, -0.0010, 2.4900, 50.0000, 0.0009, -2.4900, 4.8045),
+    (50.0000, -0.0010, 2.4900, 50.0000, 0.0010, -2.4900, 4.8045),
+    (50.0000, -0.0010, 2.4900, 50.0000, 0.0011, -2.4900, 4.7461),
+    (50.0000, 2.5000, 0.0000, 50.0000, 0.0000, -2.5000, 4.3065),
+    (50.0000, 2.5000, 0.0000, 73.0000, 25.0000, -18.0000, 27.1492),
+    (50.0000, 2.5000, 0.0000, 61.0000, -5.0000, 29.0000, 22.8977),
+    (50.0000, 2.5000, 0.0000, 56.0000, -27.0000, -3.0000, 31.9030),
+    (50.0000, 2.5000, 0.0000, 58.0000, 24.0000, 15.0000, 19.4535),
+    (50.0000, 2.5000, 0.0000, 50.0000, 3.1736, 0.5854, 1.0000),
+    (50.0000, 2.5000, 0.0000, 50.0000, 3.2972, 0.0000, 1.0000),
+    (50.0000, 2.5000, 0.0000, 50.0000, 1.8634, 0.5757, 1.0000),
+    (50.0000, 2.5000, 0.0000, 50.0000, 3.2592, 0.3350, 1.0000),
+    (60.2574, -34.0099, 36.2677, 60.4626, -34.1751, 39.4387, 1.2644),
+    (63.0109, -31.0961, -5.8663, 62.8187, -29.7946, -4.0864, 1.2630),
+    (61.2901, 3.7196, -5.3901, 61.4292, 2.2480, -4.9620, 1.8731),
+    (35.0831, -44.1164, 3.7933, 35.0232, -40.0716, 1.5901, 1.8645),
+    (22.7233, 20.0904, -46.6940, 23.0331, 14.9730, -42.5619, 2.0373),
+    (36.4612, 47.8580, 18.3852, 36.2715, 50.5065, 21.2231, 1.4146),
+    (90.8027, -2.0831, 1.4410, 91.1528, -1.6435, 0.0447, 1.4441),
+    (90.9257, -0.5406, -0.9208, 88.6381, -0.8985, -0.7239, 1.5381),
+    (6.7747, -0.2908, -2.4247, 5.8714, -0.0985, -2.2286, 0.6377),
+    (2.0776, 0.0795, -1.1350, 0.9033, -0.0636, -0.5514, 0.9082),
+]
+
+#: Pairs that no float32 radiance image holds: a colour outside the sRGB gamut (a negative
+#: linear component; pairs 1-6 and 28), or a pair on the hue-angle discontinuity the table
+#: tests (9, 10, 15), where float32 rounding of the pixel alone moves Delta E00 by 0.04-0.06.
+SHARMA_NOT_AN_IMAGE = {1, 2, 3, 4, 5, 6, 9, 10, 15, 28}
+
+
+@pytest.mark.parametrize("number", [k for k in range(1, len(SHARMA_2005) + 1) if k not in SHARMA_NOT_AN_IMAGE])
+def test_ciede2000_of_two_images_gives_sharmas_published_values(number):
+    """The report's CIEDE2000 (RGB images -> Lab -> Delta E00) against the test data of Sharma,
+    Wu & Dalal, "The CIEDE2000 color-difference formula: implementation notes, supplementary
+    test data, and mathematical observations", Color Res. Appl. 30, 2005, Table 1: each
+    pair's colours as linear sRGB pixels beside 99 white ones (so the reference white is
+    1). The table is rounded to 1e-4; a float32 pixel moves Delta E00 by up to 1e-4 of it."""
     import colour
-    ref = np.full((4, 4, 3), [0.2, 0.4, 0.6], dtype=np.float32)
-    test = np.full((4, 4, 3), [0.25, 0.4, 0.5], dtype=np.float32)
-    _, mean = metrics.ciede2000(ref, test)
-    white = float(ref[0, 0] @ np.array([0.2126, 0.7152, 0.0722]))
-    lab = lambda c: colour.XYZ_to_Lab(colour.RGB_to_XYZ(np.asarray(c) / white, "sRGB"))  # noqa: E731
-    assert mean == pytest.approx(float(colour.delta_E(lab(ref[0, 0]), lab(test[0, 0]), method="CIE 2000")), rel=1e-4)
+
+    L1, a1, b1, L2, a2, b2, expected = SHARMA_2005[number - 1]
+
+    def image(lab):
+        pixels = np.ones((100, 3))
+        pixels[0] = colour.XYZ_to_RGB(colour.Lab_to_XYZ(lab), "sRGB", apply_cctf_encoding=False)
+        assert pixels[0].min() >= 0.0  # in gamut: a radiance image can hold it
+        return pixels.reshape(10, 10, 3).astype(np.float32)
+
+    delta_map, _ = metrics.ciede2000(image((L1, a1, b1)), image((L2, a2, b2)))
+    assert float(delta_map[0, 0]) == pytest.approx(expected, rel=1e-4, abs=2e-4)
+    assert float(np.abs(delta_map).reshape(-1)[1:].max()) == 0.0  # white against white
 
 
 @pytest.mark.parametrize("a,b", [(np.zeros((4, 4, 3)), np.zeros((4, 5, 3))),
