@@ -104,10 +104,16 @@ def test_lobe_peaks_at_the_mirror_direction(lobe):
     assert result.brdf[2, result.theta_o_deg < -10, 0].max() < 1e-6 * result.brdf[2, :, 0].max()
 
 
-def test_lobe_with_cosine_is_the_brdf_times_cos_theta_o():
-    result = analysis.in_plane_lobe(load("roughplastic:alpha=0.2"), (30.0,), n_angles=91)
-    cos_o = np.cos(np.radians(result.theta_o_deg))[None, :, None]
-    np.testing.assert_allclose(result.brdf_cos, result.brdf * cos_o, rtol=1e-6, atol=1e-9)
+def test_in_plane_lobe_of_a_lambertian_bsdf_is_its_closed_form():
+    """Lambert (1760): ``f = rho / pi`` in every direction above the surface, so in the plane of
+    incidence ``f cos(theta_o) = rho cos(theta_o) / pi`` whatever the incidence: both the BRDF
+    and its cosine-weighted form against that closed form (not against each other)."""
+    result = analysis.in_plane_lobe(load("diffuse:reflectance=0.5"), (0.0, 30.0, 75.0), n_angles=91)
+    theta_o = np.radians(result.theta_o_deg)
+    above = np.abs(result.theta_o_deg) < 89.9
+    np.testing.assert_allclose(result.brdf[:, above], 0.5 / np.pi, rtol=1e-5)
+    np.testing.assert_allclose(result.brdf_cos[:, above], (0.5 / np.pi * np.cos(theta_o[above]))[None, :, None]
+                               * np.ones((3, 1, 3)), rtol=1e-5, atol=1e-7)
 
 
 # ---- reciprocity -------------------------------------------------------------------------

@@ -56,11 +56,18 @@ def test_budget_shares_add_up_and_unused_factors_get_zero():
     """phong_spheres: a point light and a constant environment, no area or spot light and a
     convex scene. ``light_shapes`` changes nothing there, so its share is exactly zero; the
     absolute Shapley values add up to the total squared Lab distance (efficiency)."""
+    from phongvsphys import metrics
+
     result = phongvsphys.budget(SCENES[[os.path.basename(s) for s in SCENES].index("phong_spheres.xml")],
-                                size=24, spp=8)
+                                size=24, spp=8, shapley_spp=None)  # the Shapley renders: the chain's rays
     assert result.shapley["light_shapes"] == 0.0
+    # The total the shares divide is the chain's own lecture-to-light_shapes distance: the
+    # squared Lab distance of the two images over the objects, computed here from the images.
+    lecture, full = result.step("lecture").image, result.step("light_shapes").image
+    white = metrics.reference_white(full, result.masks.objects)
+    assert result.shapley_total == pytest.approx(
+        metrics.lab_squared_error(full, lecture, result.masks.objects, white), rel=1e-5)
     assert sum(result.shapley_values.values()) == pytest.approx(result.shapley_total, rel=1e-6)
-    assert sum(result.shapley.values()) == pytest.approx(1.0, rel=1e-6)
     # f_att = 1 and no 1/pi: the lecture's units dominate a scene lit by a Mitsuba point light.
     assert result.shapley["inverse_square"] + result.shapley["radiometric"] > 0.8
 
@@ -99,9 +106,9 @@ def test_convex_diffuse_unshadowed_scene_under_a_point_light_changes_nothing_aft
     assert chain["radiometric"]["significant"]
 
 
-def test_each_hack_step_changes_only_its_factor():
-    """The chain's renders are the factor combinations lecture, +radiometric, +inverse_square, ...
-    rendered one at a time: the budget's images equal render_step's for every hack step."""
+def test_render_step_gives_the_budgets_own_image_of_a_step():
+    """``render_step`` (one step alone) and ``budget`` (all steps in one kernel per material)
+    render the same image of a step: same rays, same random numbers."""
     path = SCENES[[os.path.basename(s) for s in SCENES].index("lecture_spot.xml")]
     result = phongvsphys.budget(path, size=20, spp=4)
     assert [s.name for s in result.steps] == list(STEPS)
