@@ -721,3 +721,31 @@ def test_review2_item26_scenes_named_analyze_and_fit_do_not_take_over_the_brdf_s
     assert not (out / "analyze").exists() and not (out / "fit").exists()
     assert cli.main(["analyze", "diffuse:reflectance=0.5", "--quick", "-q", "--out", str(out / "analyze")]) == 0, \
         capsys.readouterr().err
+
+
+def test_review2_item38_an_interrupted_redraw_of_an_atlas_leaves_the_old_one_whole(tmp_path, monkeypatch, capsys):
+    """``report`` redraws a stale nested sweep's atlas; it drew into the live ``atlas/`` folder,
+    so an interrupt (or a full disk) midway left a half-drawn atlas. It is drawn beside it and
+    swapped in whole: interrupted, the old atlas is byte for byte what it was."""
+    from phongvsphys.sweep import atlas
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text('[base]\nprobe = "sphere_on_floor"\nmaterial = "roughconductor"\n'
+                    '[axes]\nalpha = [0.1, 0.3]\nview_elevation = [20, 50]\n')
+    out = tmp_path / "report" / "sweep"
+    assert cli.main(["sweep", str(spec), "--out", str(out), "--quick", "--workers", "0"]) in (0, None), \
+        capsys.readouterr().err
+    before = snapshot(out / "atlas")
+    assert "atlas.json" in before and any(name.endswith(".png") for name in before)
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(atlas, "_line", interrupted)  # drawn after the heatmaps: midway
+    with pytest.raises(KeyboardInterrupt):
+        atlas.write_atlas(out)
+    assert snapshot(out / "atlas") == before
+    assert [p.name for p in out.iterdir() if p.name.startswith(".atlas-")] == []  # nothing half-drawn left
+    monkeypatch.undo()
+    entry = atlas.write_atlas(out)  # and a redraw that completes replaces it whole
+    assert (out / entry["figures"][0]["png"]).is_file() and (out / "atlas" / "atlas.json").is_file()

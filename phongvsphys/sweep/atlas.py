@@ -20,6 +20,8 @@ from __future__ import annotations
 import itertools
 import json
 import os
+import shutil
+import tempfile
 
 import numpy as np
 
@@ -237,16 +239,51 @@ def write_atlas(directory) -> dict:
     """Draw the atlas of the sweep in ``directory`` (a sweep's ``--out``) and return its entry
     (also written to ``DIR/atlas/atlas.json``): ``title``, ``figures`` (``kind``, ``png``,
     ``svg`` relative to ``directory``, ``sentence``, ``caption``), ``sentences``, ``table``,
-    ``data`` (the Parquet file of the rows), ``points``, ``failed``, ``validation_failed``."""
-    import pyarrow.parquet as pq
+    ``data`` (the Parquet file of the rows), ``points``, ``failed``, ``validation_failed``.
 
+    It is drawn in a folder beside ``atlas/`` and swapped in whole at the end, so an interrupt
+    or a full disk midway leaves the previous atlas as it was (``report`` redraws a stale one).
+    """
     store = PointStore(directory)
     manifest = store.manifest()
     if manifest is None:
         raise ValueError(f"{store.directory} holds no sweep ({MANIFEST} is missing)")
-    table = store.table(manifest["keys"])
     atlas_dir = os.path.join(store.directory, "atlas")
-    os.makedirs(atlas_dir, exist_ok=True)
+    drawing = tempfile.mkdtemp(prefix=".atlas-drawing-", dir=store.directory)  # hidden: no sweep looks in it
+    try:
+        entry = _draw_atlas(store, manifest, drawing)
+        with open(os.path.join(drawing, "atlas.json"), "w") as f:
+            json.dump(entry, f, indent=1, default=str)
+        _swap_folder(drawing, atlas_dir)
+    except BaseException:
+        shutil.rmtree(drawing, ignore_errors=True)
+        raise
+    return entry
+
+
+def _swap_folder(new: str, target: str) -> None:
+    """Put the folder ``new`` in the place of ``target`` (if any), whole: renames only."""
+    old = None
+    if os.path.lexists(target):
+        old = tempfile.mkdtemp(prefix=".atlas-old-", dir=os.path.dirname(target))
+        os.rmdir(old)
+        os.rename(target, old)
+    try:
+        os.rename(new, target)
+    except BaseException:
+        if old is not None:
+            os.rename(old, target)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def _draw_atlas(store, manifest, atlas_dir: str) -> dict:
+    """The atlas's figures and points drawn into ``atlas_dir``; its entry, with paths as they
+    will be once ``atlas_dir`` is the sweep's ``atlas/`` folder."""
+    import pyarrow.parquet as pq
+
+    table = store.table(manifest["keys"])
     pq.write_table(table, os.path.join(atlas_dir, "points.parquet"))
     rows = table.to_pylist()
     ok = [r for r in rows if r.get("status") == "ok"]
@@ -258,7 +295,7 @@ def write_atlas(directory) -> dict:
 
     def add(kind, result):
         paths, sentence, caption = result
-        png, svg = (os.path.relpath(p, store.directory) for p in paths)
+        png, svg = (os.path.join("atlas", os.path.relpath(p, atlas_dir)) for p in paths)
         figures.append({"kind": kind, "png": png, "svg": svg, "sentence": sentence, "caption": caption})
 
     for x, y in itertools.combinations(numeric, 2):
@@ -277,12 +314,9 @@ def write_atlas(directory) -> dict:
     if invalid:
         sentences.append(f"VALIDATION FAILED at {invalid} point(s): there the hack differs from Mitsuba's direct "
                          f"lighting by more than noise, and the chain's attribution is not to be trusted.")
-    entry = {"title": manifest["title"], "figures": figures, "sentences": sentences,
-             "table": _table(rows, manifest["axes"]), "data": os.path.join("atlas", "points.parquet"),
-             "points": len(rows), "failed": failed, "validation_failed": invalid}
-    with open(os.path.join(atlas_dir, "atlas.json"), "w") as f:
-        json.dump(entry, f, indent=1, default=str)
-    return entry
+    return {"title": manifest["title"], "figures": figures, "sentences": sentences,
+            "table": _table(rows, manifest["axes"]), "data": os.path.join("atlas", "points.parquet"),
+            "points": len(rows), "failed": failed, "validation_failed": invalid}
 
 
 def _sweep_dirs(out_dir) -> list:
