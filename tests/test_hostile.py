@@ -749,3 +749,18 @@ def test_review2_item38_an_interrupted_redraw_of_an_atlas_leaves_the_old_one_who
     monkeypatch.undo()
     entry = atlas.write_atlas(out)  # and a redraw that completes replaces it whole
     assert (out / entry["figures"][0]["png"]).is_file() and (out / "atlas" / "atlas.json").is_file()
+
+
+def test_review2_item34_a_spec_or_scene_that_is_no_regular_file_is_named_as_such(tmp_path, capsys):
+    """``sweep FOLDER`` and ``scene = "/dev/zero"`` said "no such file" of paths that exist:
+    a folder is called a folder, a device a device."""
+    folder = tmp_path / "specs"
+    folder.mkdir()
+    assert cli.main(["sweep", str(folder), "--out", str(tmp_path / "a")]) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert "is a folder" in line and "no such" not in line
+    spec = tmp_path / "device.toml"
+    spec.write_text('[base]\nscene = "/dev/zero"\n[axes]\nspp = [1, 2]\n')
+    assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "b")]) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert "base.scene" in line and "not a regular file" in line and "no such" not in line

@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import not_a_file
 from .probes import LIGHTS, MATERIALS, PROBES, USED_BY, parameter_range
 
 SAMPLING_METHODS = ("grid", "sobol", "halton")
@@ -285,8 +286,8 @@ def parse_spec(text: str, path: str = "<spec>") -> Spec:
         if not isinstance(scene, str):
             fail(f"base.scene must be a path, got {scene!r}")
         scene = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(path)), scene))
-        if not os.path.isfile(scene):
-            fail(f"base.scene: no such file {scene}")
+        if not_a_file(scene, "scene file"):
+            fail(f"base.scene: {not_a_file(scene, 'scene file')}")
         defaults = {k: None for k in SCENE_FILE_AXES}
     for name, value in base.items():
         if name not in defaults:
@@ -355,8 +356,8 @@ def parse_spec(text: str, path: str = "<spec>") -> Spec:
 def load_spec(path) -> Spec:
     """Read and parse the spec file at ``path`` (see :func:`parse_spec`)."""
     path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise ValueError(f"{path}: no such spec file")
+    if not_a_file(path, "spec file"):
+        raise ValueError(not_a_file(path, "spec file"))
     with open(path, "rb") as f:
         raw = f.read()
     try:
