@@ -72,6 +72,7 @@ def test_budget_shares_add_up_and_unused_factors_get_zero():
     assert result.shapley["inverse_square"] + result.shapley["radiometric"] > 0.8
 
 
+@pytest.mark.slow
 def test_a_scene_whose_steps_change_nothing_gives_zero_shares():
     """No light at all: every step renders black, every share and the total are zero."""
     scene = _scene({"ball": {"type": "sphere", "bsdf": {"type": "phong"}}}, {})

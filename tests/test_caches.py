@@ -23,6 +23,7 @@ def _append(path: Path, text: str) -> None:
     path.write_text(path.read_text(encoding="utf-8") + text, encoding="utf-8")
 
 
+@pytest.mark.slow
 def test_the_source_hash_follows_the_code_a_module_imports_and_nothing_else(package_copy):
     before = versions.source_hash("phongvsphys.albedo", package_dir=package_copy)
     assert versions.source_hash("phongvsphys.albedo", package_dir=package_copy) == before
@@ -37,6 +38,7 @@ def test_the_source_hash_follows_the_code_a_module_imports_and_nothing_else(pack
     assert versions.source_hash("phongvsphys.albedo", package_dir=package_copy) not in (before, after)
 
 
+@pytest.mark.slow
 def test_a_function_level_import_counts_and_a_lazy_export_of_the_root_does_not(package_copy):
     """The fits import the plugin's model inside functions: that counts. The root package's
     lazy exports (``phongvsphys.budget``) do not make every module part of every hash."""

@@ -723,6 +723,7 @@ def test_review2_item26_scenes_named_analyze_and_fit_do_not_take_over_the_brdf_s
         capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_review2_item38_an_interrupted_redraw_of_an_atlas_leaves_the_old_one_whole(tmp_path, monkeypatch, capsys):
     """``report`` redraws a stale nested sweep's atlas; it drew into the live ``atlas/`` folder,
     so an interrupt (or a full disk) midway left a half-drawn atlas. It is drawn beside it and
