@@ -217,7 +217,7 @@ def convention(convention):
     """The convention object for a name (``"lecture"``, ``"opengl"``, ``"physical"``) or :class:`Factors`."""
     if isinstance(convention, Factors):
         return ChainConvention(convention)
-    if convention == "opengl":
+    if isinstance(convention, str) and convention == "opengl":
         return OpenGLConvention()
     if isinstance(convention, str) and convention in PRESETS:
         return ChainConvention(PRESETS[convention], convention)

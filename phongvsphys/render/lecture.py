@@ -90,18 +90,13 @@ class LectureRenderer:
         import drjit as dr
         import mitsuba as mi
 
+        from .conventions import ChainConvention, convention as parse_convention
         from .evaluator import shade
-        from .factors import PRESETS, Factors
 
-        if isinstance(convention, Factors):
-            factors = convention
-        elif convention == "opengl":
-            factors = None
-        elif isinstance(convention, str) and convention in PRESETS:
-            factors = dataclasses.replace(PRESETS[convention], shadows=bool(shadows))
-        else:
-            raise ValueError(f"convention must be one of {CONVENTIONS} or a phongvsphys.evaluator.Factors, "
-                             f"got {convention!r}")
+        parsed = parse_convention(convention)  # a ValueError names a bad one
+        factors = parsed.factors if isinstance(parsed, ChainConvention) else None  # None: OpenGL's
+        if factors is not None and isinstance(convention, str):
+            factors = dataclasses.replace(factors, shadows=bool(shadows))  # a name's shadows: the argument
         if factors is not None and not isinstance(convention, str):
             # Factors go through the per-ray path, so that a ray's random numbers are the same
             # here as in any combination rendered by render_combinations.
@@ -213,13 +208,10 @@ def render_hack(scene, convention="lecture", shadows: bool = False, spp: int = 1
     unsupported BSDF (and its shape) or emitter; ``FileNotFoundError`` for a missing file.
     """
     from ..backend import require_tool_variant
-    from .factors import PRESETS, Factors
+    from .conventions import convention as parse_convention
 
     require_tool_variant("render_hack()")
-    if not (isinstance(convention, Factors) or convention == "opengl"
-            or (isinstance(convention, str) and convention in PRESETS)):
-        raise ValueError(f"convention must be one of {CONVENTIONS} or a phongvsphys.evaluator.Factors, "
-                         f"got {convention!r}")
+    parse_convention(convention)  # before the scene is loaded: a ValueError names a bad convention
     renderer = LectureRenderer(scene, spp=spp, seed=seed, area_samples=area_samples, env_samples=env_samples)
     return renderer.render(convention, shadows=shadows, monte_carlo=monte_carlo)
 
