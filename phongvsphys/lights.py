@@ -350,6 +350,13 @@ class AreaLight:
             scale *= 0.5
         return np.stack([u, np.mod(v + 0.5 / count, 1.0)], axis=-1)
 
+    def offsets(self, u, v):
+        """Unit-square coordinates (Dr.Jit Floats) as offsets ``(a, b)`` along the half axes,
+        uniform in area: :func:`phongvsphys.model.square_to_rectangle` or ``square_to_disk``."""
+        from . import model
+
+        return (model.square_to_rectangle if self.shape == "rectangle" else model.square_to_disk)(u, v)
+
     def sample_points(self) -> np.ndarray:
         """:meth:`sample_uv` mapped onto the light, uniform in area: an (S, 3) array.
 
@@ -357,12 +364,10 @@ class AreaLight:
         in area). Each point stands for ``area / S`` of the surface. Deterministic, so shading
         with them is noise-free and repeatable.
         """
+        import mitsuba as mi
+
         u, v = self.sample_uv().T
-        if self.shape == "rectangle":
-            a, b = 2.0 * u - 1.0, 2.0 * v - 1.0
-        else:
-            r, phi = np.sqrt(u), 2.0 * math.pi * v
-            a, b = r * np.cos(phi), r * np.sin(phi)
+        a, b = (np.asarray(c, dtype=np.float64) for c in self.offsets(mi.Float(u), mi.Float(v)))
         return (np.asarray(self.center)[None, :] + a[:, None] * np.asarray(self.half_u)[None, :]
                 + b[:, None] * np.asarray(self.half_v)[None, :])
 

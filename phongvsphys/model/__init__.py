@@ -40,4 +40,5 @@ from .lobes import (LOBES, BlinnLobe, PhongLobe, SpecularLobe, blinn_normalizati
 from .phong_bsdf import ENERGY_TOLERANCE, PhongMixture, energy_scale, specular_sampling_weight  # noqa: F401
 from .terms import (INV_PI, INV_TWO_PI, clamped_power, cosine_power_pdf, diffuse_brdf,  # noqa: F401
                     distance_attenuation, half_vector, half_vector_jacobian, lambert, opengl_power, phong_lobe,
-                    reflect, reflect_about, sample_cosine_power, spot_falloff_mitsuba, spot_falloff_opengl)
+                    reflect, reflect_about, sample_cosine_power, spot_falloff_mitsuba, spot_falloff_opengl,
+                    square_to_disk, square_to_rectangle)

@@ -140,3 +140,19 @@ def opengl_power(base, exponent):
     this gives 1 (GL's shininess-0 highlight covers the whole lit side), that gives 0.
     """
     return dr.select(exponent == 0.0, 1.0, clamped_power(base, exponent))
+
+
+def square_to_rectangle(u, v):
+    """A point of the unit square as offsets ``(a, b)`` in [-1, 1]^2 along a rectangle's two
+    half axes: ``2 (u, v) - 1``, uniform in area."""
+    return 2.0 * u - 1.0, 2.0 * v - 1.0
+
+
+def square_to_disk(u, v):
+    """A point of the unit square as offsets ``(a, b)`` along a disk's two radii: the polar
+    map ``r = sqrt(u)``, ``phi = 2 pi v``, uniform in area (Pharr, Jakob & Humphreys, PBRT
+    4th ed., section A.5.1)."""
+    radius = dr.sqrt(u)
+    sin_phi, cos_phi = dr.sincos(2.0 * math.pi * v)
+    return radius * cos_phi, radius * sin_phi
+

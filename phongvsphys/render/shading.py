@@ -134,13 +134,9 @@ def _spot_own(light: SpotLight, to_light):
 
 
 def _area_point(light: AreaLight, u, v):
-    """The point of ``light`` at unit-square coordinates ``(u, v)``, uniform in area."""
-    if light.shape == "rectangle":
-        a, b = 2.0 * u - 1.0, 2.0 * v - 1.0
-    else:
-        radius = dr.sqrt(u)
-        sin_phi, cos_phi = dr.sincos(2.0 * math.pi * v)
-        a, b = radius * cos_phi, radius * sin_phi
+    """The point of ``light`` at unit-square coordinates ``(u, v)``, uniform in area
+    (:meth:`~phongvsphys.lights.AreaLight.offsets`), from its opaque centre and half axes."""
+    a, b = light.offsets(u, v)
     return _point(light.center) + a * _vector(light.half_u) + b * _vector(light.half_v)
 
 
