@@ -765,3 +765,24 @@ def test_review2_item34_a_spec_or_scene_that_is_no_regular_file_is_named_as_such
     assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "b")]) == 2
     line = one_error_line(capsys.readouterr().err)
     assert "base.scene" in line and "not a regular file" in line and "no such" not in line
+
+
+@pytest.mark.slow
+def test_review2_item38_what_a_killed_atlas_drawing_left_does_not_lock_the_sweep_folder(tmp_path, capsys):
+    """A drawing folder left by a killed ``write_atlas`` is the sweep's own: the sweep folder is
+    still accepted for a rerun (not refused as holding a user's files), and the next drawing
+    removes it."""
+    from phongvsphys.sweep import atlas
+    from phongvsphys.sweep.store import check_sweep_folder
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text('[base]\nprobe = "sphere_on_floor"\nmaterial = "roughconductor"\n[axes]\nalpha = [0.1, 0.3]\n')
+    out = tmp_path / "sweep"
+    assert cli.main(["sweep", str(spec), "--out", str(out), "--quick", "--workers", "0"]) in (0, None), \
+        capsys.readouterr().err
+    left = out / ".atlas-drawing-killed"
+    left.mkdir()
+    (left / "map.png").write_bytes(b"half a picture")
+    assert check_sweep_folder(out) == str(out)
+    atlas.write_atlas(out)
+    assert not left.exists()

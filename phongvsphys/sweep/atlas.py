@@ -25,7 +25,7 @@ import tempfile
 
 import numpy as np
 
-from .store import MANIFEST, PointStore
+from .store import ATLAS_DRAWINGS, MANIFEST, PointStore
 
 #: An axis with more distinct values than this is binned into :data:`BINS` equal-width bins.
 MAX_LEVELS = 8
@@ -249,7 +249,10 @@ def write_atlas(directory) -> dict:
     if manifest is None:
         raise ValueError(f"{store.directory} holds no sweep ({MANIFEST} is missing)")
     atlas_dir = os.path.join(store.directory, "atlas")
-    drawing = tempfile.mkdtemp(prefix=".atlas-drawing-", dir=store.directory)  # hidden: no sweep looks in it
+    for left in os.listdir(store.directory):  # what a killed drawing left behind
+        if left.startswith(ATLAS_DRAWINGS):
+            shutil.rmtree(os.path.join(store.directory, left), ignore_errors=True)
+    drawing = tempfile.mkdtemp(prefix=ATLAS_DRAWINGS[0], dir=store.directory)  # hidden: no sweep looks in it
     try:
         entry = _draw_atlas(store, manifest, drawing)
         with open(os.path.join(drawing, "atlas.json"), "w") as f:
@@ -265,7 +268,7 @@ def _swap_folder(new: str, target: str) -> None:
     """Put the folder ``new`` in the place of ``target`` (if any), whole: renames only."""
     old = None
     if os.path.lexists(target):
-        old = tempfile.mkdtemp(prefix=".atlas-old-", dir=os.path.dirname(target))
+        old = tempfile.mkdtemp(prefix=ATLAS_DRAWINGS[1], dir=os.path.dirname(target))
         os.rmdir(old)
         os.rename(target, old)
     try:

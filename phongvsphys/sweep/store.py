@@ -22,6 +22,8 @@ MANIFEST = "sweep.json"
 #: What a sweep writes in its folder's ``atlas/``: the figures, their rows and their entry.
 ATLAS_FILES = ("atlas.json", "points.parquet")
 ATLAS_SUFFIXES = (".png", ".svg")
+#: Name prefixes of the folders :func:`phongvsphys.sweep.atlas.write_atlas` draws in and swaps out.
+ATLAS_DRAWINGS = (".atlas-drawing-", ".atlas-old-")
 
 
 def valid_manifest(data) -> bool:
@@ -49,6 +51,8 @@ def _sweep_entry(directory: str, name: str) -> list:
     path = os.path.join(directory, name)
     if name == MANIFEST or (name.startswith(".sweep-") and name.endswith(".tmp")) or name == ".gitkeep":
         return [] if os.path.isfile(path) and not os.path.islink(path) else [name]
+    if name.startswith(ATLAS_DRAWINGS) and os.path.isdir(path) and not os.path.islink(path):
+        return []  # an atlas being drawn, or one a killed drawing left (write_atlas swaps it in whole)
     if name not in ("points", "atlas") or os.path.islink(path) or not os.path.isdir(path):
         return [name]
     strangers = []
