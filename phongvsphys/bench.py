@@ -2,7 +2,7 @@
 
 :func:`run_benchmark` times, in one process and on the same inputs:
 
-1. ``evaluator``: :func:`phongvsphys.evaluator.shade` in the lecture convention, ``pixels``
+1. ``evaluator``: :func:`phongvsphys.render.evaluator.shade` in the lecture convention, ``pixels``
    points x ``lights`` point lights (with attenuation), Dr.Jit inputs and output. The first
    call (which compiles, or loads from Dr.Jit's disk cache) is timed separately; the steady
    state is the median of ``repeats`` further calls, each ``shade`` + ``dr.eval`` +

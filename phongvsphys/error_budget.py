@@ -7,7 +7,7 @@ with a physically based stand-in for every Phong material (the reference):
 =================  =========================================================================
 step               what it changes (the cause its difference isolates)
 =================  =========================================================================
-``lecture``        the lecture's equation as written (:class:`~phongvsphys.evaluator.Factors` all off)
+``lecture``        the lecture's equation as written (:class:`~phongvsphys.render.factors.Factors` all off)
 ``radiometric``    Lambert's 1/pi, one colour per light, area lights in radiometric units
 ``inverse_square`` 1/d^2 instead of f_att = 1/(c1 + c2 d + c3 d^2)
 ``normalised_lobe`` the energy-normalised lobe times N.L (and the plugin's energy rescale)
@@ -26,7 +26,7 @@ shapes of the emitters; at the end the two things only a light-transport simulat
 indirect light and a physical reflectance model.
 
 Every render uses the same camera, the same primary rays (the hack draws exactly Mitsuba's,
-:func:`phongvsphys.hack.gbuffer`) and the same seed, so ``light_shapes -> phong_direct``
+:func:`phongvsphys.render.gbuffer.gbuffer`) and the same seed, so ``light_shapes -> phong_direct``
 differs by Monte Carlo noise only: :class:`Validation` checks that on object pixels against
 two Mitsuba renders of different seeds. The noise floor of the whole chain is the same
 comparison for the reference. Figures are over object pixels (:class:`Masks`), raw and

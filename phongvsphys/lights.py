@@ -1,7 +1,7 @@
 """Lights and materials of the lecture's lighting model, as plain validated value types.
 
 These are frozen dataclasses holding Python floats only (no Dr.Jit arrays), so they can be
-built, compared, printed and hashed anywhere; :func:`phongvsphys.evaluator.shade` turns them
+built, compared, printed and hashed anywhere; :func:`phongvsphys.render.evaluator.shade` turns them
 into opaque Dr.Jit values when it shades. Conventions, stated once:
 
 - A *colour* is a float (grey) or an RGB triple; it is stored as a 3-tuple of floats.

@@ -4,7 +4,7 @@
 is its subclass that keeps fitted values as they are) and the tables pass around; its energy
 rule is :func:`phongvsphys.model.energy_scale`, the ``phong`` plugin's own. It is a leaf of the
 package: it imports only :mod:`phongvsphys.model`. The material of a loaded BSDF is
-:func:`phongvsphys.mapping.phong_equivalent`.
+:func:`phongvsphys.bsdf_reading.phong_equivalent`.
 """
 
 from __future__ import annotations

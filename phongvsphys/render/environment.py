@@ -45,7 +45,7 @@ def occluded_environment(mat, surface, radiance, context):
     ``w_s`` (luminance of k_s over k_d + k_s), else a cosine-weighted hemisphere;
     estimator ``f (N.L) L V / pdf`` (pdf of the mixture). ``L_env`` is the scene's
     environment or the constant ``I_a``; an environment that can sample itself
-    (``radiance``, ``sample``, ``pdf``: :class:`phongvsphys.hack.EnvironmentMap`) adds as many
+    (``radiance``, ``sample``, ``pdf``: :class:`EnvironmentMap`) adds as many
     directions from its own sampling, combined by multiple importance sampling.
     """
     samples = context.env_samples

@@ -56,7 +56,7 @@ def shade(position, normal, eye, material, lights, convention="lecture", visibil
       ``distance`` (``dr.inf`` for directional lights and the environment); called once per
       light, for an area light once with all (point x sample) pairs flattened point-major into
       one array. A callable that takes ``normals`` gets the points' geometric normals, to
-      offset the shadow ray's origin along them (:func:`phongvsphys.hack.make_visibility`).
+      offset the shadow ray's origin along them (:func:`phongvsphys.render.gbuffer.make_visibility`).
     - ``geometric_normal``: optional geometric normals (as ``normal``), passed to
       ``visibility``; default ``normal`` (they differ on meshes with shading normals).
     - ``seed``: an integer switches on the Monte Carlo parts of the ``physical`` factors: the

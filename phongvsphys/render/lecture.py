@@ -29,7 +29,7 @@ class LectureRenderer:
 
     The scene's lights, materials, G-buffer (``spp`` primary rays per pixel with the seed
     ``seed``, exactly Mitsuba's) and shadow-ray callable are made once; :meth:`render` then
-    shades them with any convention or :class:`~phongvsphys.evaluator.Factors`. The error
+    shades them with any convention or :class:`~phongvsphys.render.factors.Factors`. The error
     budget renders every combination of factors this way, from one G-buffer.
     Parameters as for :func:`render_hack`; ``attenuation`` and ``spot_exponent`` as for
     :func:`lights_from_scene`.
@@ -135,7 +135,7 @@ class LectureRenderer:
     def render_combinations(self, combinations, monte_carlo: bool = True) -> list:
         """One image per combination of factors (each a collection of factor names), all
         shaded in one kernel per material: the G-buffer is replicated once per combination and
-        each copy carries its own flags (:class:`~phongvsphys.evaluator.FactorLanes`). Copies of
+        each copy carries its own flags (:class:`~phongvsphys.render.factors.FactorLanes`). Copies of
         a ray draw the same random numbers in every combination (common random numbers)."""
         import drjit as dr
         import mitsuba as mi
@@ -191,11 +191,11 @@ def render_hack(scene, convention="lecture", shadows: bool = False, spp: int = 1
     the camera and film, its shapes' BSDFs the materials and its emitters the lights (module
     docstring).
     ``convention``: ``"lecture"``, ``"opengl"`` or ``"physical"``, or a
-    :class:`~phongvsphys.evaluator.Factors`, passed to :func:`phongvsphys.evaluator.shade`
+    :class:`~phongvsphys.render.factors.Factors`, passed to :func:`phongvsphys.render.evaluator.shade`
     (see there for the formula of each).
     ``shadows``: for the named conventions, trace shadow rays (``scene.ray_test``) to every
     light and area-light sample (it switches the ``shadows`` factor on); with
-    :class:`~phongvsphys.evaluator.Factors` the factors decide and this is ignored.
+    :class:`~phongvsphys.render.factors.Factors` the factors decide and this is ignored.
     ``spp``: primary rays per pixel (pixel jitter, as Mitsuba draws them); the shading of a
     pixel's rays is averaged (box filter). ``seed``: seed of the pixel jitter.
     ``area_samples``: points per area light (:class:`~phongvsphys.lights.AreaLight`).

@@ -4,7 +4,7 @@
   (``phong_parameters()``: its coefficients as written, its energy scale, and a textured
   ``diffuse_reflectance`` evaluated per ray); ``diffuse``, ``roughconductor``,
   ``roughplastic`` and the other physical BSDFs through their Phong equivalents
-  (:func:`phongvsphys.mapping.phong_equivalent`); anything else is a ``ValueError`` naming
+  (:func:`phongvsphys.bsdf_reading.phong_equivalent`); anything else is a ``ValueError`` naming
   the BSDF and the shape. The ambient reflectance is the ``phong`` BSDF's
   ``ambient_reflectance`` (which defaults to its diffuse one) and the diffuse reflectance
   for other BSDFs.
@@ -198,7 +198,7 @@ def material_from_bsdf(bsdf, shape_name: str = ""):
     coefficients as written, its energy scale (``Material.energy_scale``) and, when its
     ``diffuse_reflectance`` is a texture, that texture (returned beside the material, whose
     diffuse colour is then the texture's mean; the hack evaluates the texture per ray). Other
-    BSDFs go through :func:`phongvsphys.mapping.phong_equivalent`. Returns ``(material,
+    BSDFs go through :func:`phongvsphys.bsdf_reading.phong_equivalent`. Returns ``(material,
     normalized, textures)`` with ``textures`` a dict that may hold ``"diffuse"`` and
     ``"ambient"`` textures. Raises ``ValueError`` naming the BSDF and the shape for a BSDF with
     no Phong equivalent, or a textured ``k_s`` / exponent.
