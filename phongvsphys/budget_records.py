@@ -20,13 +20,20 @@ VALIDATION_THRESHOLD = 1.5
 
 @dataclass
 class Step:
-    """One render of the chain: ``name``, ``changes`` (what it changes), ``image`` ((H, W, 3)
-    float32 linear radiance), ``seconds`` (its render time)."""
+    """One image of the chain: ``name``, ``changes`` (what it changes), ``renders`` (two
+    (H, W, 3) float32 linear-radiance renders of independent seeds: the budget's seed and the
+    next), ``seconds`` (their render time). ``image`` is their mean."""
 
     name: str
     changes: str
-    image: np.ndarray
+    renders: tuple
     seconds: float
+
+    @property
+    def image(self) -> np.ndarray:
+        """The mean of the two renders: the step's image."""
+        first, second = self.renders
+        return 0.5 * (np.asarray(first, dtype=np.float32) + np.asarray(second, dtype=np.float32))
 
 
 @dataclass
@@ -45,10 +52,13 @@ class Masks:
 class Validation:
     """The validation step: the full hack (``light_shapes``) against Mitsuba ``direct``.
 
-    ``figures``: FLIP / relative error over objects between the two; ``floor``: the same
-    between two Mitsuba ``direct`` renders of different seeds; ``ratios``: figures / floor;
-    ``passed``: every ratio at most ``threshold``; ``spp``: the samples per pixel of the
-    three renders compared (at least :data:`VALIDATION_SPP`).
+    ``passed``: the per-block test (:func:`phongvsphys.verdicts.block_test`) finds no bias
+    beyond noise on the objects nor on any material; ``tests``: each set of pixels' test
+    (``objects``, ``material:ID``) as a dict with its p-value and the smallest relative bias it
+    detects (``detectable``); ``alpha``: the significance over all tests; ``spp``: the samples
+    per pixel of the renders compared. Descriptive figures: ``figures`` (FLIP / relative error
+    / CIEDE2000 over objects between the two), ``floor`` (the same between two Mitsuba
+    ``direct`` seeds) and ``ratios`` (figures / floor, with ``threshold`` the old rule's 1.5).
     """
 
     passed: bool
@@ -57,6 +67,8 @@ class Validation:
     ratios: dict
     threshold: float = VALIDATION_THRESHOLD
     spp: int = 0
+    tests: dict = field(default_factory=dict)
+    alpha: float = 0.0
 
 
 @dataclass
@@ -64,8 +76,12 @@ class MaterialStandIn:
     """A material's stand-in on the other side: ``bsdf_id``, ``shapes`` using it, ``side``
     (``"physical"``: a Phong material's physically based stand-in; ``"phong"``: a physical
     material's Phong stand-in), ``authored`` (plugin of the scene's material), ``stand_in``
-    (the stand-in, a ``load_dict`` dictionary or ``"scene:ID"`` for one the scene names),
-    ``source`` (how it was chosen) and ``residual`` (its albedo or BRDF error, if known)."""
+    (the albedo-keeping stand-in of the ``microfacet`` step, a ``load_dict`` dictionary or
+    ``"scene:ID"`` for one the scene names; ``None`` for a diffuse material, which needs none),
+    ``source`` (how it was chosen), ``residual`` (its albedo or BRDF error, if known); for a
+    Phong material also ``fresnel`` / ``fresnel_source`` (the reference's stand-in), ``energy``
+    (``{"kd_plus_ks", "factor"}`` where the plugin rescales the authored values) and ``albedo``
+    (directional albedo of Phong and both stand-ins at :data:`phongvsphys.plausible.ALBEDO_ANGLES`)."""
 
     bsdf_id: str
     shapes: list
@@ -74,6 +90,10 @@ class MaterialStandIn:
     stand_in: object
     source: str
     residual: dict | None = None
+    fresnel: object = None
+    fresnel_source: str = ""
+    energy: dict | None = None
+    albedo: dict | None = None
 
 
 @dataclass
@@ -84,7 +104,9 @@ class Budget:
     :class:`Step` list); ``noise_floor`` (figures of the reference against a reseeded
     reference, over objects); ``chain`` (one dict per step after the first: ``step``,
     ``changes``, ``delta`` figures against the previous step, ``to_reference`` figures,
-    ``noise_multiple`` of FLIP and CIEDE2000, ``significant``, ``per_material``,
+    ``estimate`` / ``low`` / ``high`` (RMS CIEDE2000 of the expected images, noise removed, and its
+    interval), ``resolved``, ``perceptible``, ``raw`` and ``matched`` estimates per material,
+    ``per_material``,
     ``background``); ``shapley`` (factor -> share of the lecture-to-``light_shapes`` squared
     Lab distance; fractions that add up to 1) with ``shapley_total`` and
     ``shapley_values`` (the absolute values, adding up to the total); ``validation``;
@@ -109,9 +131,20 @@ class Budget:
     stand_ins: list
     notes: list
     seconds: dict = field(default_factory=dict)
+    total: dict = field(default_factory=dict)
+    shapley_detail: dict = field(default_factory=dict)
+    seeds: tuple = ()
+
+    @property
+    def reference(self) -> Step:
+        """The reference: the chain's last step (``fresnel``; for a scene authored with
+        physical materials, the scene as authored)."""
+        return self.steps[-1]
 
     def step(self, name: str) -> Step:
-        """The step called ``name`` (a ``KeyError`` names the steps)."""
+        """The step called ``name`` (``physical``: the reference; a ``KeyError`` names the steps)."""
+        if name == "physical":
+            return self.reference
         for s in self.steps:
             if s.name == name:
                 return s
@@ -131,12 +164,14 @@ class Budget:
             "shapley_metric": self.shapley_metric,
             "validation": {"passed": self.validation.passed, "figures": self.validation.figures,
                            "floor": self.validation.floor, "ratios": self.validation.ratios,
-                           "threshold": self.validation.threshold, "spp": self.validation.spp},
+                           "threshold": self.validation.threshold, "spp": self.validation.spp,
+                           "tests": self.validation.tests, "alpha": self.validation.alpha},
             "pixels": {"objects": int(self.masks.objects.sum()), "emitters": int(self.masks.emitters.sum()),
                        "background": int(self.masks.background.sum()),
                        "materials": {k: int(v.sum()) for k, v in self.masks.materials.items()}},
             "stand_ins": [_json_safe(vars(s)) for s in self.stand_ins], "notes": self.notes, "seconds": self.seconds,
-            "sentence": self.sentence(),
+            "total": self.total, "shapley_detail": self.shapley_detail, "seeds": list(self.seeds),
+            "reference": self.reference.name, "sentence": self.sentence(),
         }
 
 
@@ -154,22 +189,44 @@ def _json_safe(value):
     return " ".join(str(value).split())[:200]
 
 
+def _named(step: str) -> str:
+    return step.replace("_", " ")
+
+
 def describe(result: Budget) -> str:
-    """One or two sentences in words, generated from ``result``'s figures."""
+    """One or two sentences in words, generated from ``result``'s figures: the lecture's
+    distance to the reference, the largest exposure-matched Shapley share, the largest
+    resolved and perceptible step, and the validation."""
     parts = []
-    if result.shapley_total > 0 and result.shapley:
+    total = result.total or {}
+    if total.get("estimate") is not None:
+        matched = (total.get("matched_verdict") or {}).get("estimate")
+        beyond = f", {matched:.1f} after matching exposure" if matched is not None else ""
+        parts.append(f"The lecture's image is CIEDE2000 {total['estimate']:.1f} (RMS over the objects) from the "
+                     f"reference{beyond}")
+    shares = (result.shapley_detail.get("matched") or {}) if result.shapley_detail else {}
+    if shares.get("total", 0.0) > 0 and shares.get("shares"):
+        factor, share = max(shares["shares"].items(), key=lambda kv: kv[1])
+        parts.append(f"of what the hack's factors change beyond brightness, the largest part is {_named(factor)} "
+                     f"({100 * share:.0f}%, interval {100 * shares['low'][factor]:.0f}-"
+                     f"{100 * shares['high'][factor]:.0f}%)")
+    elif result.shapley_total > 0 and result.shapley:
         factor, share = max(result.shapley.items(), key=lambda kv: kv[1])
-        parts.append(f"Of the difference between the lecture's equation and Mitsuba's direct lighting, "
-                     f"the largest part is {factor.replace('_', ' ')}: {100 * share:.0f}% of it (Shapley share)")
-    candidates = [c for c in result.chain if c["step"] != VALIDATION_STEP and c["delta"]["ciede2000"] is not None]
-    if candidates:
-        largest = max(candidates, key=lambda c: c["delta"]["ciede2000"])
-        multiple = largest["noise_multiple"]["ciede2000"]
-        times = f"{multiple:.0f}x the noise floor" if multiple is not None else "above a zero noise floor"
-        parts.append(f"the largest step of the chain is {largest['step'].replace('_', ' ')} "
-                     f"(CIEDE2000 {largest['delta']['ciede2000']:.2f} over the objects, {times})")
-    verdict = ("the hack reproduces Mitsuba's direct lighting to within noise"
+        parts.append(f"the largest Shapley share is {_named(factor)} ({100 * share:.0f}%)")
+    def matched(c):
+        return (c.get("matched") or {}).get("ciede2000") or {}
+    candidates = [c for c in result.chain if c["step"] != VALIDATION_STEP and matched(c).get("value") is not None]
+    found = [c for c in candidates if matched(c).get("resolved") and matched(c).get("perceptible")]
+    if found:
+        largest = max(found, key=lambda c: matched(c)["value"])
+        m = matched(largest)
+        parts.append(f"after matching exposure the largest resolved, perceptible step is {_named(largest['step'])} "
+                     f"(CIEDE2000 {m['value']:.2f}, interval {m['low']:.2f}-{m['high']:.2f})")
+    elif candidates:
+        parts.append(f"after matching exposure no step is both resolved and perceptible at {result.spp} spp")
+    verdict = ("the hack reproduces Mitsuba's direct lighting to within noise on every material"
                if result.validation.passed else "VALIDATION FAILED: the hack differs from Mitsuba's direct "
                                                 "lighting by more than noise")
     parts.append(verdict)
-    return "; ".join(parts) + "."
+    text = "; ".join(parts) + "."
+    return text[0].upper() + text[1:]

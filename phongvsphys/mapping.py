@@ -11,5 +11,5 @@ from .materials import PhongEquivalent  # noqa: F401
 from .microfacet import (ALPHA_RANGE, DISTRIBUTIONS, MIRROR_ALPHA, alpha_from_phong_exponent,  # noqa: F401
                          blinn_exponent_from_alpha, conductor_f0, dielectric_eta_from_f0, dielectric_f0,
                          phong_exponent_from_alpha)
-from .standins import (STAND_IN_KINDS, PhongStandIn, StandIn, _normalised_specular, _solve_stand_in,  # noqa: F401
+from .standins import (STAND_IN_KINDS, PhongStandIn, StandIn, normalised_specular, normalised_specular as _normalised_specular, _solve_stand_in,  # noqa: F401
                        _texture_colours, phong_stand_in, physical_equivalent, stand_in, stand_in_for_bsdf)

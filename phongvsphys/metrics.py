@@ -39,6 +39,11 @@ def _luminance(rgb: np.ndarray) -> np.ndarray:
     return rgb @ np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)
 
 
+def luminance(rgb) -> np.ndarray:
+    """Relative luminance Y of linear-sRGB colours (..., 3) (ITU-R BT.709 primaries, as sRGB)."""
+    return _luminance(np.asarray(rgb, dtype=np.float32))
+
+
 def flip(reference: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, float]:
     """HDR-FLIP error map (0 = identical .. 1) and its mean, at the default 67 pixels per degree.
 
@@ -82,6 +87,16 @@ def _lab(rgb: np.ndarray, white_luminance: float) -> np.ndarray:
 
     xyz = colour.RGB_to_XYZ(rgb / white_luminance, "sRGB", apply_cctf_decoding=False)
     return colour.XYZ_to_Lab(xyz)
+
+
+def ciede2000_of(reference, test, white: float) -> np.ndarray:
+    """Per-pixel CIEDE2000 (Sharma, Wu & Dalal 2005) of linear-sRGB colours ``reference`` and
+    ``test`` (arrays (..., 3), negative values allowed), both divided by the luminance
+    ``white`` (Lab's reference white, D65)."""
+    import colour
+
+    return np.asarray(colour.delta_E(_lab(np.asarray(reference), white), _lab(np.asarray(test), white),
+                                     method="CIE 2000"))
 
 
 def ciede2000(reference: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, float]:

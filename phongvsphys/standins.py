@@ -157,7 +157,7 @@ def _blend(kd, ks, alpha: float):
     return bsdf, _residual((1.0 - weight) * rho, weight * conductor * tint, kd, ks)
 
 
-def _normalised_specular(phong: PhongEquivalent, ks):
+def normalised_specular(phong: PhongEquivalent, ks):
     """``k_s`` of the normalised lobe equal to ``phong``'s lobe (``ks`` the rendered ``k_s``).
 
     A raw lobe ``k_s cos^n`` (``normalized=false``) *is* the normalised lobe
@@ -213,7 +213,7 @@ def stand_in(phong: PhongEquivalent, kind: str = "auto") -> StandIn:
       reflectance (the solve is exact from one measurement); reflectance 1 gives the same
       largest albedo either way, so the flag does not widen what the coat can reach.
     - ``normalized=false``: the raw lobe is the normalised one with ``k_s / N(n)``
-      (:func:`_normalised_specular`, exact); where that exceeds ``1 - k_d`` (small ``n``) the
+      (:func:`normalised_specular`, exact); where that exceeds ``1 - k_d`` (small ``n``) the
       Phong material reflects more than it receives and the residual says by how much.
 
     Roughness: Beckmann ``alpha`` from Walter et al. 2007 (:func:`alpha_from_phong_exponent`),
@@ -242,7 +242,7 @@ def _solve_stand_in(phong: PhongEquivalent, kind: str) -> StandIn:
     """:func:`stand_in` on a validated, canonical ``phong`` (cached: repeated calls are free)."""
     rendered = phong.rendered()
     kd = np.asarray(rendered.diffuse, dtype=np.float64)
-    ks = _normalised_specular(phong, np.asarray(rendered.specular, dtype=np.float64))
+    ks = normalised_specular(phong, np.asarray(rendered.specular, dtype=np.float64))
     if ks.max() <= 0.0:
         return StandIn({"type": "diffuse", "reflectance": _rgb_dict(np.clip(kd, 0.0, 1.0))}, "diffuse",
                        _residual(np.clip(kd, 0.0, 1.0), np.zeros(3), kd, ks), "diffuse: k_s = 0")

@@ -55,7 +55,7 @@ def test_shapley_values_are_efficient_symmetric_and_give_null_players_zero():
 def test_budget_shares_add_up_and_unused_factors_get_zero():
     """phong_spheres: a point light and a constant environment, no area or spot light and a
     convex scene. ``light_shapes`` changes nothing there, so its share is exactly zero; the
-    absolute Shapley values add up to the total squared Lab distance (efficiency)."""
+    absolute Shapley values add up to the total mean squared CIEDE2000 (efficiency)."""
     from phongvsphys import metrics
 
     result = phongvsphys.budget(SCENES[[os.path.basename(s) for s in SCENES].index("phong_spheres.xml")],
@@ -65,8 +65,11 @@ def test_budget_shares_add_up_and_unused_factors_get_zero():
     # squared Lab distance of the two images over the objects, computed here from the images.
     lecture, full = result.step("lecture").image, result.step("light_shapes").image
     white = metrics.reference_white(full, result.masks.objects)
-    assert result.shapley_total == pytest.approx(
-        metrics.lab_squared_error(full, lecture, result.masks.objects, white), rel=1e-5)
+    # Lecture and full image are far apart (CIEDE2000 ~ 80): the noise the estimator removes
+    # is a small part of the squared distance of the two seeds' means.
+    objects = result.masks.objects
+    naive = np.mean(metrics.ciede2000_of(full[objects], lecture[objects], white) ** 2)
+    assert result.shapley_total == pytest.approx(naive, rel=0.02)
     assert sum(result.shapley_values.values()) == pytest.approx(result.shapley_total, rel=1e-6)
     # f_att = 1 and no 1/pi: the lecture's units dominate a scene lit by a Mitsuba point light.
     assert result.shapley["inverse_square"] + result.shapley["radiometric"] > 0.8
@@ -100,11 +103,11 @@ def test_convex_diffuse_unshadowed_scene_under_a_point_light_changes_nothing_aft
         np.testing.assert_allclose(steps[name], steps[previous], rtol=1e-5, atol=1e-7, err_msg=name)
     chain = {c["step"]: c for c in result.chain}
     for name in ("phong_direct", "indirect"):
-        multiple = chain[name]["noise_multiple"]
-        assert multiple["ciede2000"] <= VALIDATION_THRESHOLD and multiple["flip"] <= VALIDATION_THRESHOLD, (name, multiple)
+        # Nothing to interreflect and the hack is exact: noise only, so not resolved.
+        assert not chain[name]["resolved"], (name, chain[name]["estimate"], chain[name]["low"])
     # The units do change it: 1/pi alone divides the diffuse term by pi (exposure scale pi).
     assert chain["radiometric"]["delta"]["mean_ratio"] == pytest.approx(1.0 / math.pi, rel=1e-4)
-    assert chain["radiometric"]["significant"]
+    assert chain["radiometric"]["resolved"] and chain["radiometric"]["perceptible"]
 
 
 def test_render_step_gives_the_budgets_own_image_of_a_step():
@@ -115,7 +118,7 @@ def test_render_step_gives_the_budgets_own_image_of_a_step():
     assert [s.name for s in result.steps] == list(STEPS)
     for name in ("lecture", "normalised_lobe", "light_shapes"):
         alone = phongvsphys.render_step(path, name, size=20, spp=4)
-        np.testing.assert_allclose(result.step(name).image, alone, rtol=1e-5, atol=1e-7)
+        np.testing.assert_allclose(result.step(name).renders[0], alone, rtol=1e-5, atol=1e-7)
 
 
 @pytest.mark.slow
@@ -236,17 +239,19 @@ def test_physical_only_and_mixed_scenes_compare_the_other_way(tmp_path):
     assert sides["red_phong"].side == "physical" and sides["red_phong"].stand_in["type"] != "phong"
     # Only the phong sphere was replaced in the physical step: render that scene plainly.
     plain = dict(scene)
-    plain["red"] = dict(shapes["red"], bsdf=dict(sides["red_phong"].stand_in, id="red_phong"))
+    plain["red"] = dict(shapes["red"], bsdf=dict(sides["red_phong"].fresnel, id="red_phong"))
     authored = mi.render(mi.load_dict(plain), integrator=mi.load_dict({"type": "path", "max_depth": PATH_MAX_DEPTH}),
                          seed=5, spp=8)
-    np.testing.assert_array_equal(result.step("physical").image, np.asarray(authored)[..., :3])
+    np.testing.assert_array_equal(result.step("physical").renders[0], np.asarray(authored)[..., :3])
     # A physical-only scene: its physical step is the scene itself, rendered by Mitsuba.
     only = _scene({"gold": shapes["gold"]}, {"light": {"type": "point", "position": [0, 2, 4], "intensity": 20.0}},
                   size=16, spp=4)
     only_result = phongvsphys.budget(only, spp=4, seed=2)
     itself = mi.render(mi.load_dict(only), integrator=mi.load_dict({"type": "path", "max_depth": PATH_MAX_DEPTH}),
                        seed=2, spp=4)
-    np.testing.assert_array_equal(only_result.step("physical").image, np.asarray(itself)[..., :3])
+    np.testing.assert_array_equal(only_result.step("physical").renders[0], np.asarray(itself)[..., :3])
+    # Both physical steps render a physical material as authored: the fresnel step changes nothing.
+    np.testing.assert_array_equal(only_result.step("microfacet").renders[0], only_result.step("fresnel").renders[0])
     assert [s.bsdf_id for s in only_result.stand_ins] == ["gold_bsdf"]
 
 
@@ -270,8 +275,8 @@ def test_an_environment_map_renders_through_every_step(tmp_path):
     assert all(np.isfinite(s.image).all() and s.image.max() > 0 for s in result.steps)
     assert result.validation.passed, (result.validation.figures, result.validation.floor)
     # The map is brighter above: occlusion (which samples it) brightens the sphere's top
-    # relative to the mean-radiance ambient term; the step is significant.
-    assert {c["step"]: c for c in result.chain}["occlusion"]["significant"]
+    # relative to the mean-radiance ambient term; the step is resolved.
+    assert {c["step"]: c for c in result.chain}["occlusion"]["resolved"]
 
 
 # ---- Scenes Mitsuba would crash on (issue 10, items 1, 11, 14) ------------------------------
@@ -336,9 +341,10 @@ def test_a_scene_may_name_its_own_stand_in(tmp_path):
     </scene>""")
     result = phongvsphys.budget(str(path), spp=4)
     (record,) = result.stand_ins
-    assert record.bsdf_id == "red" and record.stand_in == "scene:red.physical" and record.source == "named by the scene"
+    assert record.bsdf_id == "red" and record.fresnel == "scene:red.physical"
+    assert record.fresnel_source == "named by the scene"
     copper = phongvsphys.budget(str(path), spp=4, stand_ins={"red": {"type": "diffuse"}})
-    assert copper.stand_ins[0].source == "given (--stand-in)"
+    assert copper.stand_ins[0].fresnel_source == "given (--stand-in)"
     # Copper reflects more red than green; the given diffuse stand-in is grey: different images.
     assert not np.allclose(result.step("physical").image, copper.step("physical").image)
     with pytest.raises(ValueError, match="no phong material"):

@@ -118,13 +118,19 @@ def _budget_figures(task: dict) -> dict:
             continue
         prefix = f"step.{record['step']}"
         _figures(prefix, record["delta"], out)
-        out[f"{prefix}.noise_multiple"] = record["noise_multiple"]["ciede2000"]
-        out[f"{prefix}.significant"] = bool(record["significant"])
+        for key in ("estimate", "low", "high"):
+            out[f"{prefix}.{key}"] = record[key]
+        out[f"{prefix}.resolved"] = bool(record["resolved"])
+        out[f"{prefix}.perceptible"] = bool(record["perceptible"])
         probe = record["per_material"].get(PROBE_MATERIAL)
         out[f"{prefix}.probe_ciede2000"] = probe["ciede2000"] if probe else None
     for factor, share in result.shapley.items():
         out[f"shapley.{factor}"] = share
     out["shapley.total"] = result.shapley_total
+    for factor, share in result.shapley_detail["matched"]["shares"].items():
+        out[f"shapley_matched.{factor}"] = share
+    for key in ("estimate", "low", "high"):
+        out[f"total.rms_{key}"] = result.total[key]
     out["validation.passed"] = bool(result.validation.passed)
     for name, ratio in result.validation.ratios.items():
         out[f"validation.{name}_ratio"] = ratio

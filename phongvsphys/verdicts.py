@@ -1,0 +1,284 @@
+"""Verdicts that a sample count cannot change: unbiased estimates of how far apart two
+*expected* images are, their confidence intervals, and the validation's per-block test.
+
+Every image of the error budget is rendered twice, with independent seeds. For two images
+``A`` and ``B`` (renders ``A1, A2`` and ``B1, B2``) and a squared distance ``q`` between
+colours, the per-pixel figure ``q(mean A, mean B)`` is biased upwards by the noise of the
+means. With ``D_i = B_i - A_i`` and the noise ``e = (D1 - D2) / 2`` (which has the
+distribution of the means' noise), the estimator is
+
+    v = q(M - D_bar / 2, M + D_bar / 2) - q(M - e / 2, M + e / 2),    M = (A_bar + B_bar) / 2,
+
+the distance of the pair minus that of a pair of pure noise about the same middle. For a
+quadratic ``q`` it equals the cross-seed product ``D1 . D2`` (expectation
+``(mu_B - mu_A)^2``); for any ``q`` its expectation is exactly 0 when the two expected images
+are equal (``D_bar`` and ``e`` then have one distribution, independent of ``M``), and for
+CIEDE2000 it removes the noise to second order elsewhere. The mean of ``v`` over a mask estimates the mean squared
+distance of the expected images; the figure is its root (RMS), 0 where the estimate is
+negative.
+
+Its interval is a dependent wild bootstrap over 8x8-pixel blocks (Shao, "The dependent wild
+bootstrap", JASA 105, 2010): Monte Carlo noise is the only source of uncertainty (the pixels
+are the scene's, not a sample), neighbouring pixels share samples through the
+reconstruction filter (hence blocks), and a replicate perturbs each block by
+``xi_b * sum_b L + zeta_b * sqrt(rho sum_b N^2)``, where ``L`` (the same distance at
+``D_bar + e`` minus at ``D_bar - e``, halved) is the noise's first-order term, ``N`` the noise term above and
+``rho`` the block correlation of ``L``. *Resolved*: the interval excludes zero; *perceptible*:
+the estimate exceeds :data:`JUST_NOTICEABLE`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from statistics import NormalDist
+
+import numpy as np
+
+#: CIEDE2000 of a just-noticeable difference. CIEDE2000 was fitted so that 1 unit is about
+#: one just-perceptible colour difference under the CIE's reference conditions
+#: (Luo, Cui & Rigg, "The development of the CIE 2000 colour-difference formula", 2001).
+JUST_NOTICEABLE = 1.0
+#: Side of the pixel blocks of the intervals and of the validation's test.
+BLOCK = 8
+#: Two-sided confidence of every interval.
+CONFIDENCE = 0.95
+#: Bootstrap replicates per interval.
+REPLICATES = 2000
+#: The validation fails when its test's p-value is below this (over all materials and channels).
+VALIDATION_ALPHA = 1e-3
+#: Relative differences below this count as agreement in the validation: the two renderers
+#: compute in float32, so noise-free pixels differ by rounding.
+AGREEMENT = 1e-4
+#: Blocks with fewer pixels of the mask than this do not enter the validation's test.
+MIN_BLOCK_PIXELS = 8
+
+
+@dataclass(frozen=True)
+class Blocks:
+    """The pixels of a mask and the block each lies in: ``mask`` ((H, W) bool), ``index``
+    (block of each pixel of the mask, in row-major order of the mask's pixels, 0..count-1)
+    and ``count`` (blocks holding at least one pixel of the mask)."""
+
+    mask: np.ndarray
+    index: np.ndarray
+    count: int
+
+    @classmethod
+    def of(cls, mask, size: int = BLOCK) -> "Blocks":
+        """The blocks of ``mask`` ((H, W) bool), ``size`` x ``size`` pixels each."""
+        mask = np.asarray(mask, dtype=bool)
+        rows, cols = np.nonzero(mask)
+        per_row = -(-mask.shape[1] // size)
+        raw = (rows // size) * per_row + cols // size
+        _, index = np.unique(raw, return_inverse=True)
+        return cls(mask, index.astype(np.int64), int(index.max()) + 1 if index.size else 0)
+
+    def pixels(self, image) -> np.ndarray:
+        """The mask's pixels of ``image`` ((H, W, C) or (H, W)), in the order of ``index``."""
+        return np.asarray(image)[self.mask]
+
+    def within(self, submask) -> "Blocks":
+        """The blocks of the pixels of ``submask`` that lie in this mask (same block grid)."""
+        keep = np.asarray(submask, dtype=bool)[self.mask]
+        _, index = np.unique(self.index[keep], return_inverse=True)
+        return Blocks(self.mask & np.asarray(submask, dtype=bool), index.astype(np.int64),
+                      int(index.max()) + 1 if index.size else 0)
+
+    def sums(self, values) -> np.ndarray:
+        """Per-block sums of ``values`` (..., P) -> (..., count)."""
+        values = np.asarray(values, dtype=np.float64)
+        out = np.zeros(values.shape[:-1] + (self.count,))
+        np.add.at(out, (..., self.index), values)
+        return out
+
+
+@dataclass(frozen=True)
+class Terms:
+    """Per-pixel terms of the estimator (module docstring), each (..., P): ``value`` (``v``,
+    whose mean is the unbiased mean square), ``linear`` (``L``) and ``noise`` (``N``)."""
+
+    value: np.ndarray
+    linear: np.ndarray
+    noise: np.ndarray
+
+    def restricted(self, keep) -> "Terms":
+        """The terms of the pixels ``keep`` (a boolean over P)."""
+        return Terms(self.value[..., keep], self.linear[..., keep], self.noise[..., keep])
+
+
+def estimator_terms(first, second, squared) -> Terms:
+    """The terms of the estimator of the mean of ``squared`` between two expected images.
+
+    ``first``, ``second``: pairs of renders (arrays (..., P, 3) of the same pixels) of the two
+    images, each pair from two independent seeds (the renders of one seed of both images may
+    share random numbers); ``squared(x, y)``: the squared distance of each pixel of ``x`` and
+    ``y`` (arrays (..., P, 3) -> (..., P)).
+    """
+    a1, a2 = (np.asarray(x, dtype=np.float32) for x in first)
+    b1, b2 = (np.asarray(x, dtype=np.float32) for x in second)
+    middle = 0.25 * (a1 + a2 + b1 + b2)
+    difference = 0.5 * ((b1 - a1) + (b2 - a2))
+    e = 0.5 * ((b1 - a1) - (b2 - a2))
+
+    def at(delta):  # the squared distance of two colours ``delta`` apart around the pair's middle
+        return squared(middle - 0.5 * delta, middle + 0.5 * delta)
+    noise = at(e)
+    linear = 0.5 * (at(difference + e) - at(difference - e))
+    return Terms(at(difference) - noise, linear, noise)
+
+
+def squared_ciede2000(white: float):
+    """``squared(x, y)`` for :func:`estimator_terms`: CIEDE2000 squared (Sharma, Wu & Dalal
+    2005) of linear-sRGB colours divided by the luminance ``white`` (see
+    :func:`phongvsphys.metrics.reference_white`)."""
+    from .metrics import ciede2000_of
+
+    def squared(x, y):
+        return np.square(ciede2000_of(x, y, white))
+    return squared
+
+
+def squared_relative(luminance):
+    """``squared(x, y)`` for :func:`estimator_terms`: the squared RGB difference, channel
+    mean, over the squared luminance ``luminance`` (P,) of the reference pixels."""
+    scale = 1.0 / np.maximum(np.asarray(luminance, dtype=np.float64), 1e-30) ** 2
+
+    def squared(x, y):
+        return np.mean(np.square(np.asarray(y, dtype=np.float64) - x), axis=-1) * scale
+    return squared
+
+
+def replicate_deviations(terms: Terms, blocks: Blocks, rng, replicates: int = REPLICATES) -> np.ndarray:
+    """Bootstrap replicates (R, ...) of the noise of the mean of ``terms.value`` over the
+    blocks (see the module docstring). One draw of the weights serves every leading index of
+    ``terms``, so that functions of several means (the Shapley shares) keep their correlations.
+    ``rng``: a :class:`numpy.random.Generator`.
+    """
+    pixels = terms.value.shape[-1]
+    if pixels == 0 or blocks.count == 0:
+        return np.zeros((replicates,) + terms.value.shape[:-1])
+    linear = blocks.sums(terms.linear)
+    pixel_linear = np.sum(np.square(terms.linear, dtype=np.float64), axis=-1)
+    # How much larger a block's noise is than its pixels' (the filter correlates neighbours).
+    rho = np.where(pixel_linear > 0, np.sum(linear ** 2, axis=-1) / np.where(pixel_linear > 0, pixel_linear, 1.0),
+                   1.0)
+    quadratic = np.sqrt(np.maximum(rho, 1.0)[..., None] * blocks.sums(np.square(terms.noise, dtype=np.float64)))
+    xi = rng.choice((-1.0, 1.0), size=(replicates, blocks.count))  # Rademacher weights (Liu 1988)
+    zeta = rng.standard_normal((replicates, blocks.count))
+    flat_l = linear.reshape(-1, blocks.count)
+    flat_q = quadratic.reshape(-1, blocks.count)
+    out = (xi @ flat_l.T + zeta @ flat_q.T) / pixels
+    return out.reshape((replicates,) + terms.value.shape[:-1])
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """An RMS distance of two expected images with its interval.
+
+    ``value``: the root of the unbiased mean square (0 where that is negative); ``low``,
+    ``high``: its interval at :data:`CONFIDENCE`; ``mean_square``: the unbiased mean square
+    itself (may be negative: it is an estimate); ``resolved``: the interval of the mean square
+    excludes zero; ``perceptible``: ``value`` exceeds ``threshold`` (``None`` when the figure
+    has no perceptual threshold); ``pixels``: how many pixels it is a mean over.
+    """
+
+    value: float
+    low: float
+    high: float
+    mean_square: float
+    resolved: bool
+    perceptible: bool | None
+    pixels: int
+
+    @classmethod
+    def from_terms(cls, terms: Terms, blocks: Blocks, rng, threshold: float | None = None,
+                   deviations: np.ndarray | None = None) -> "Estimate | None":
+        """The estimate of the 1-D ``terms`` over ``blocks`` (``None`` for no pixels);
+        ``deviations``: replicates already drawn (else drawn here)."""
+        pixels = terms.value.shape[-1]
+        if pixels == 0:
+            return None
+        mean_square = float(np.mean(terms.value, dtype=np.float64))
+        deviations = replicate_deviations(terms, blocks, rng) if deviations is None else deviations
+        tail = 50.0 * (1.0 - CONFIDENCE)
+        low, high = (mean_square + np.percentile(deviations, [tail, 100.0 - tail])).tolist()
+        value = math.sqrt(max(mean_square, 0.0))
+        return cls(value=value, low=math.sqrt(max(low, 0.0)), high=math.sqrt(max(high, 0.0)),
+                   mean_square=mean_square, resolved=bool(low > 0.0),
+                   perceptible=None if threshold is None else bool(value > threshold), pixels=int(pixels))
+
+    def as_dict(self) -> dict:
+        """The figures, JSON-ready."""
+        return {"value": self.value, "low": self.low, "high": self.high, "mean_square": self.mean_square,
+                "resolved": self.resolved, "perceptible": self.perceptible, "pixels": self.pixels}
+
+
+# --------------------------------------------------------------------------------------
+# The validation: a per-block chi-square test of "same expected image"
+# --------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class BlockTest:
+    """The per-block test of two renderers on one set of pixels.
+
+    ``statistic``: per channel, the sum over blocks of (block mean difference / its standard
+    error)^2; ``blocks``: blocks tested; ``p_value``: the smallest channel's p-value of the
+    chi-square with ``blocks`` degrees of freedom, times 3 (Bonferroni over the channels);
+    ``bias``: per channel, the relative difference of the two renderers' sums; ``detectable``:
+    the relative bias of the whole set the test detects half the time at ``alpha``.
+    """
+
+    statistic: tuple
+    blocks: int
+    p_value: float
+    bias: tuple
+    detectable: float | None
+
+    def as_dict(self) -> dict:
+        return {"statistic": list(self.statistic), "blocks": self.blocks, "p_value": self.p_value,
+                "bias": list(self.bias), "detectable": self.detectable}
+
+
+def _chi_square_tail(statistic: float, dof: int) -> float:
+    """P(chi^2_dof > statistic), Wilson & Hilferty's cube-root approximation (1931)."""
+    if dof <= 0:
+        return 1.0
+    z = ((statistic / dof) ** (1.0 / 3.0) - (1.0 - 2.0 / (9.0 * dof))) / math.sqrt(2.0 / (9.0 * dof))
+    return 1.0 - NormalDist().cdf(z)
+
+
+def block_test(test, reference, blocks: Blocks, alpha: float) -> BlockTest:
+    """Whether two renderers have the same expected image on ``blocks``' pixels.
+
+    ``test``, ``reference``: pairs of renders ((P, 3) arrays; one seed of each may share random
+    numbers with the same seed of the other); ``alpha``: the significance for
+    :attr:`BlockTest.detectable`. Each block's mean difference is divided by its standard error,
+    estimated from the seeds' difference with the block correlation ``rho`` of the whole set
+    (as in :func:`replicate_deviations`) and a floor of :data:`AGREEMENT` times its mean.
+    """
+    t1, t2 = (np.asarray(x, dtype=np.float64) for x in test)
+    r1, r2 = (np.asarray(x, dtype=np.float64) for x in reference)
+    difference = 0.5 * ((t1 - r1) + (t2 - r2))
+    noise = 0.5 * ((t1 - r1) - (t2 - r2))
+    counts = blocks.sums(np.ones(len(difference)))
+    enough = counts >= MIN_BLOCK_PIXELS
+    level = blocks.sums(0.5 * (r1 + r2).T) / np.maximum(counts, 1.0)
+    noise_sums = blocks.sums(noise.T)
+    pixel_var = blocks.sums(np.square(noise.T))
+    rho = np.maximum(np.sum(noise_sums ** 2, axis=-1) / np.maximum(np.sum(pixel_var, axis=-1), 1e-300), 1.0)
+    variance = rho[:, None] * pixel_var / np.maximum(counts, 1.0) ** 2 + (AGREEMENT * level) ** 2
+    mean_difference = blocks.sums(difference.T) / np.maximum(counts, 1.0)
+    z2 = np.where(enough & (variance > 0), mean_difference ** 2 / np.where(variance > 0, variance, 1.0), 0.0)
+    dof = int(enough.sum())
+    statistic = tuple(float(s) for s in z2.sum(axis=-1))
+    p_value = min(1.0, 3.0 * min(_chi_square_tail(s, dof) for s in statistic)) if dof else 1.0
+    totals = np.sum(0.5 * (r1 + r2), axis=0)
+    bias = tuple(float((np.sum(difference[:, c])) / totals[c]) if totals[c] > 0 else 0.0 for c in range(3))
+    # Noncentrality of a relative bias beta: beta^2 sum_b (level_b / sd_b)^2; detected half the
+    # time when it moves the statistic to the critical value (normal approximation).
+    sensitivity = np.where(enough & (variance > 0), level ** 2 / np.where(variance > 0, variance, 1.0), 0.0).sum(-1)
+    critical = NormalDist().inv_cdf(1.0 - alpha / 3.0) * math.sqrt(2.0 * dof) if dof else None
+    best = float(sensitivity.max()) if dof else 0.0
+    detectable = math.sqrt(critical / best) if dof and best > 0 else None
+    return BlockTest(statistic, dof, float(p_value), bias, detectable)
