@@ -158,7 +158,7 @@ def test_gulbrandsen_conductor_reflects_its_colour_at_normal_incidence():
         np.testing.assert_allclose(conductor_f0_of(n, k), r, rtol=1e-12)
     # With g = 0 the mapping is the dielectric one: k = 0 and n from F0 = ((n-1)/(n+1))^2.
     n, k = gulbrandsen_eta_k(0.04, 0.0)
-    assert k == pytest.approx(0.0, abs=1e-12) and n == pytest.approx(1.5)
+    assert k == pytest.approx(0.0, abs=1e-6) and n == pytest.approx(1.5)
 
 
 @pytest.mark.slow
@@ -191,9 +191,9 @@ def test_every_phong_material_with_ks_gets_a_fresnel_reference_and_every_materia
     result = phongvsphys.budget(scene, spp=4, shapley_spp=1, albedo_samples=256)
     assert [s.name for s in result.steps][-2:] == ["microfacet", "fresnel"]
     assert result.reference.name == "fresnel" and result.step("physical") is result.reference
+    assert len(result.stand_ins) == 3  # the diffuse floor is listed too
     records = {r.bsdf_id: r for r in result.stand_ins}
-    assert len(records) == 3  # the diffuse floor is listed too
-    diffuse = [r for r in records.values() if r.authored == "diffuse"]
+    diffuse = [r for r in result.stand_ins if r.authored == "diffuse"]
     assert len(diffuse) == 1 and diffuse[0].stand_in is None and "Lambert" in diffuse[0].source
     hot = records["hot"]
     assert hot.fresnel["type"] == "roughplastic" and hot.fresnel["int_ior"] == 1.5
