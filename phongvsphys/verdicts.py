@@ -52,6 +52,9 @@ VALIDATION_ALPHA = 1e-3
 AGREEMENT = 1e-4
 #: Blocks with fewer pixels of the mask than this do not enter the validation's test.
 MIN_BLOCK_PIXELS = 8
+#: A set of pixels with fewer blocks than this is not tested: from so few blocks neither the
+#: noise's block correlation nor its heavy tail (rare bright samples) can be estimated.
+MIN_BLOCKS = 8
 
 
 @dataclass(frozen=True)
@@ -226,7 +229,8 @@ class BlockTest:
     error)^2; ``blocks``: blocks tested; ``p_value``: the smallest channel's p-value of the
     chi-square with ``blocks`` degrees of freedom, times 3 (Bonferroni over the channels);
     ``bias``: per channel, the relative difference of the two renderers' sums; ``detectable``:
-    the relative bias of the whole set the test detects half the time at ``alpha``.
+    the relative bias of the whole set the test detects half the time at ``alpha``; ``tested``:
+    whether the set has :data:`MIN_BLOCKS` blocks (if not, ``p_value`` is 1: no evidence).
     """
 
     statistic: tuple
@@ -234,10 +238,11 @@ class BlockTest:
     p_value: float
     bias: tuple
     detectable: float | None
+    tested: bool = True
 
     def as_dict(self) -> dict:
         return {"statistic": list(self.statistic), "blocks": self.blocks, "p_value": self.p_value,
-                "bias": list(self.bias), "detectable": self.detectable}
+                "bias": list(self.bias), "detectable": self.detectable, "tested": self.tested}
 
 
 def _chi_square_tail(statistic: float, dof: int) -> float:
@@ -267,7 +272,13 @@ def block_test(test, reference, blocks: Blocks, alpha: float) -> BlockTest:
     noise_sums = blocks.sums(noise.T)
     pixel_var = blocks.sums(np.square(noise.T))
     rho = np.maximum(np.sum(noise_sums ** 2, axis=-1) / np.maximum(np.sum(pixel_var, axis=-1), 1e-300), 1.0)
-    variance = rho[:, None] * pixel_var / np.maximum(counts, 1.0) ** 2 + (AGREEMENT * level) ** 2
+    variance = rho[:, None] * pixel_var / np.maximum(counts, 1.0) ** 2
+    # Monte Carlo noise is heavy-tailed: a block whose two seeds both missed the rare bright
+    # samples has a small seed difference *and* a low mean. No block's variance is taken below
+    # the set's typical relative variance (pooled over the blocks) at its level.
+    pooled = np.sum(np.where(enough, variance, 0.0), axis=-1) / np.maximum(
+        np.sum(np.where(enough, level ** 2, 0.0), axis=-1), 1e-300)
+    variance = np.maximum(variance, pooled[:, None] * level ** 2) + (AGREEMENT * level) ** 2
     mean_difference = blocks.sums(difference.T) / np.maximum(counts, 1.0)
     z2 = np.where(enough & (variance > 0), mean_difference ** 2 / np.where(variance > 0, variance, 1.0), 0.0)
     dof = int(enough.sum())
@@ -281,4 +292,6 @@ def block_test(test, reference, blocks: Blocks, alpha: float) -> BlockTest:
     critical = NormalDist().inv_cdf(1.0 - alpha / 3.0) * math.sqrt(2.0 * dof) if dof else None
     best = float(sensitivity.max()) if dof else 0.0
     detectable = math.sqrt(critical / best) if dof and best > 0 else None
+    if dof < MIN_BLOCKS:
+        return BlockTest(statistic, dof, 1.0, bias, None, tested=False)
     return BlockTest(statistic, dof, float(p_value), bias, detectable)

@@ -177,7 +177,8 @@ def test_report_figures_equal_those_of_budget_for_the_same_scene_and_seed(suite)
         assert got["step"] == want["step"]
         for key in ("flip", "ciede2000", "relative_error", "flip_matched", "ciede2000_matched"):
             assert got["delta"][key] == pytest.approx(want["delta"][key], rel=1e-9, abs=1e-12), (got["step"], key)
-        assert got["significant"] == want["significant"]
+        assert (got["resolved"], got["perceptible"]) == (want["resolved"], want["perceptible"])
+        assert got["estimate"] == pytest.approx(want["estimate"], rel=1e-9)
     assert shown["noise_floor"] == pytest.approx(expected["noise_floor"])
     assert shown["shapley"] == pytest.approx(expected["shapley"], abs=1e-12)
     assert sum(shown["shapley"].values()) == pytest.approx(1.0)
@@ -200,19 +201,19 @@ def test_previews_are_exposure_matched_and_exr_is_the_raw_render(suite):
     reference's by 1. Each EV step doubles the linear radiance of a preview."""
     scene = suite["data"]["scenes"][0]
     images = {e["step"]: e for e in scene["images"]}
-    assert images["physical"]["display_scale"] == pytest.approx(1.0)
+    assert images["fresnel"]["display_scale"] == pytest.approx(1.0)
     assert images["lecture"]["display_scale"] < 0.1
     folder = suite["out"] / scene["name"]
     lecture = np.asarray(mi.Bitmap(str(folder / "lecture.exr")))
     assert lecture.shape == (16, 16, 3)
-    physical = np.asarray(mi.Bitmap(str(folder / "physical.exr")))
+    physical = np.asarray(mi.Bitmap(str(folder / "fresnel.exr")))
     assert lecture.mean() > 10 * physical.mean()
 
     def linear(png):
         bitmap = mi.Bitmap(str(folder / png)).convert(mi.Bitmap.PixelFormat.RGB, mi.Struct.Type.Float32, False)
         return np.asarray(bitmap)
 
-    dim, bright = linear("physical@-1.png"), linear("physical@+0.png")
+    dim, bright = linear("fresnel@-1.png"), linear("fresnel@+0.png")
     unclipped = (bright < 0.9) & (dim > 0.02)
     assert np.median(bright[unclipped] / dim[unclipped]) == pytest.approx(2.0, rel=0.05)
     assert images["lecture"]["delta"] is None and all(e["delta"] for e in scene["images"][1:])
@@ -375,5 +376,5 @@ def test_report_takes_a_stand_in_for_a_phong_bsdf(tmp_path):
                      "--stand-in", "phong_red=roughplastic:alpha=0.2"]) == 0
     data = json.loads((out / "report.json").read_text())
     (entry,) = [s for s in data["scenes"][0]["budget"]["stand_ins"] if s["bsdf_id"] == "phong_red"]
-    assert entry["source"] == "given (--stand-in)" and entry["stand_in"]["type"] == "roughplastic"
+    assert entry["fresnel_source"] == "given (--stand-in)" and entry["fresnel"]["type"] == "roughplastic"
     assert cli.main(["report", scene, "-o", str(tmp_path / "bad"), "--stand-in", "no_equals_sign"]) == 2

@@ -240,7 +240,7 @@ def _axis(name: str, value, method: str, probe: str | None = None):
 def parse_spec(text: str, path: str = "<spec>") -> Spec:
     """Parse a spec's TOML ``text`` (from ``path``, which relative scene paths are resolved
     against) into a :class:`Spec`; a one-line ``ValueError`` names the key that is wrong."""
-    from ..error_budget import STEPS
+    from ..error_budget import STEP_ALIASES, STEPS
 
     try:
         data = tomllib.loads(text)
@@ -264,6 +264,7 @@ def parse_spec(text: str, path: str = "<spec>") -> Spec:
     if steps == "all":
         steps = chain_steps
     elif isinstance(steps, list) and steps and all(isinstance(s, str) for s in steps):
+        steps = [STEP_ALIASES.get(s, s) for s in steps]  # "physical": the reference's old name
         bad = [s for s in steps if s not in chain_steps]
         if bad:
             fail(f"steps: unknown step(s) {', '.join(bad)}; steps: {', '.join(chain_steps)}")
