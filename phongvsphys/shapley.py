@@ -67,7 +67,8 @@ def shares_with_intervals(players, distance: dict, deviations, confidence: float
     coalitions, matrix = shapley_matrix(players)
     d = np.array([distance[c] for c in coalitions])
     values_of = lambda dist: dist[..., :1] - dist  # noqa: E731  v(S) = d(empty) - d(S)
-    phi = matrix @ values_of(d)
+    # The point estimate pairs each marginal contribution exactly (a null player gets exactly 0).
+    phi = [shapley_values(players, lambda c: distance[frozenset()] - distance[c])[p] for p in players]
     total = float(d[0])
     replicas = (d[None, :] + np.asarray(deviations))
     phi_r = values_of(replicas) @ matrix.T
