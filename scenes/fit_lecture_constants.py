@@ -24,7 +24,8 @@ non-negative linear least-squares problem (scipy's ``nnls``), at evenly spaced d
 Mitsuba's ``spot`` (1 inside ``beam_width``, linear in angle to 0 at ``cutoff_angle``), with the
 same cutoff: ``e`` minimises the mean squared difference over directions evenly spaced in
 solid angle inside the cone (evenly spaced in ``cos a``), within OpenGL's range 0..128 (scipy's
-bounded scalar minimiser). Both falloffs are :mod:`phongvsphys.model`'s.
+bounded scalar minimiser). Both falloffs and the fit are :mod:`phongvsphys.model.falloffs`'s:
+the rule the lecture's renderer applies to every spot whose scene states no exponent.
 """
 
 from __future__ import annotations
@@ -35,7 +36,8 @@ import numpy as np
 
 #: Distances at which the attenuation fit is made, evenly spaced over the depth range.
 FIT_SAMPLES = 201
-#: Directions at which the spot fit is made, evenly spaced in cos(angle) inside the cone.
+#: Directions at which the spot fit is made, evenly spaced in cos(angle) inside the cone
+#: (the package's rule: :data:`phongvsphys.model.falloffs.SPOT_FIT_SAMPLES`).
 SPOT_FIT_SAMPLES = 401
 
 
@@ -103,24 +105,25 @@ def spot_falloffs(cutoff_deg: float, beam_width_deg: float, exponent: float, sam
 
 
 def spot_mean_squared_difference(cutoff_deg: float, beam_width_deg: float, exponent: float) -> float:
-    """Mean over the cone of (OpenGL's factor - Mitsuba's factor)^2; parameters as :func:`spot_falloffs`."""
-    _, opengl, mitsuba = spot_falloffs(cutoff_deg, beam_width_deg, exponent)
-    return float(np.mean((opengl - mitsuba) ** 2))
+    """Mean over the cone of (OpenGL's factor - Mitsuba's factor)^2; parameters as :func:`spot_falloffs`
+    (:meth:`phongvsphys.model.MitsubaSpotFalloff.mean_squared_difference`)."""
+    from phongvsphys import model
+
+    return model.MitsubaSpotFalloff(beam_width_deg).mean_squared_difference(cutoff_deg, exponent, SPOT_FIT_SAMPLES)
 
 
 def fit_spot_exponent(cutoff_deg: float, beam_width_deg: float) -> float:
-    """OpenGL's spot exponent ``e`` (0..128) closest to Mitsuba's falloff (see module docstring).
+    """OpenGL's spot exponent ``e`` (0..128) closest to Mitsuba's falloff (see module docstring):
+    the package's one rule, :meth:`phongvsphys.model.MitsubaSpotFalloff.lecture_exponent`.
 
     Parameters: ``cutoff_deg`` (0 < cutoff <= 90: OpenGL's range) and ``beam_width_deg``
     (0 <= beam_width < cutoff), Mitsuba's ``cutoff_angle`` and ``beam_width`` in degrees.
     """
-    from scipy.optimize import minimize_scalar
+    from phongvsphys import model
 
     if not 0.0 <= beam_width_deg < cutoff_deg <= 90.0:
         raise ValueError(f"need 0 <= beam_width < cutoff <= 90 degrees, got {beam_width_deg}, {cutoff_deg}")
-    result = minimize_scalar(lambda e: spot_mean_squared_difference(cutoff_deg, beam_width_deg, e),
-                             bounds=(0.0, 128.0), method="bounded", options={"xatol": 1e-6})
-    return float(result.x)
+    return model.MitsubaSpotFalloff(beam_width_deg).lecture_exponent(cutoff_deg)
 
 
 def the_spot(scene) -> tuple[float, float]:

@@ -144,10 +144,16 @@ def test_spot_cutoff_and_mitsuba_falloff():
     value = shade(position, normal, (0, 0, 0), material, [SpotLight((0, 0, 0), (0, 0, 1), 1.0, 40.0)],
                   own_falloff)[:, 0]
     assert np.allclose(value, np.clip((40 - angles) / 10.0, 0.0, 1.0), atol=1e-4)
-    # The lecture's spot is OpenGL's cos^e with the hard cutoff, e chosen so that it halves where
-    # Mitsuba's ramp does (half-way between beam width 30 and cutoff 40: at 35 degrees).
+    # The lecture's spot is OpenGL's cos^e with the hard cutoff, e the exponent closest to
+    # Mitsuba's ramp in the mean square over the cone (evenly spaced in cos a): checked against a
+    # brute-force search written here in NumPy, the ramp from its definition (1 inside 30
+    # degrees, linear in angle to 0 at 40).
     e = spot.lecture_exponent
-    assert math.isclose(math.cos(math.radians(35.0)) ** e, 0.5, rel_tol=1e-12)
+    cos_a = np.linspace(math.cos(math.radians(40.0)), 1.0, 401)
+    ramp = np.clip((40.0 - np.degrees(np.arccos(cos_a))) / 10.0, 0.0, 1.0)
+    candidates = np.linspace(0.0, 128.0, 128001)[:, None]
+    losses = np.mean((cos_a[None, :] ** candidates - ramp[None, :]) ** 2, axis=1)
+    assert e == pytest.approx(float(candidates[np.argmin(losses), 0]), abs=2e-3)
     value = shade(position, normal, (0, 0, 0), material, [spot])[:, 0]
     assert np.allclose(value, np.where(angles < 40, np.cos(np.radians(angles)) ** e, 0.0), atol=1e-5)
 

@@ -24,7 +24,8 @@ Conventions, stated once (the rest of the package refers here):
   wrappers around it.
 
 The package's modules: :mod:`.terms` (the lecture's terms), :mod:`.lobes` (the specular
-lobes), :mod:`.phong_bsdf` (the ``phong`` BSDF's energy rule, sampling weight and mixture).
+lobes), :mod:`.falloffs` (the spot falloffs, as objects), :mod:`.phong_bsdf` (the ``phong``
+BSDF's energy rule, sampling weight and mixture).
 They import nothing of phongvsphys outside this package.
 
 Sources: Phong, "Illumination for computer generated pictures", CACM 1975; Blinn,
@@ -41,4 +42,5 @@ from .phong_bsdf import ENERGY_TOLERANCE, PhongMixture, energy_scale, specular_s
 from .terms import (INV_PI, INV_TWO_PI, clamped_power, cosine_power_pdf, diffuse_brdf,  # noqa: F401
                     distance_attenuation, half_vector, half_vector_jacobian, lambert, opengl_power, phong_lobe,
                     reflect, reflect_about, sample_cosine_power, spot_falloff_mitsuba, spot_falloff_opengl,
-                    square_to_disk, square_to_rectangle)
+                    square_to_disk, square_to_rectangle, square_to_triangle, unit_and_length)
+from .falloffs import MitsubaSpotFalloff, OpenGLSpotFalloff, SpotFalloff  # noqa: F401

@@ -156,3 +156,24 @@ def square_to_disk(u, v):
     sin_phi, cos_phi = dr.sincos(2.0 * math.pi * v)
     return radius * cos_phi, radius * sin_phi
 
+
+
+def square_to_triangle(u, v):
+    """A point of the unit square as barycentric coordinates ``(b1, b2)`` of a triangle,
+    uniform in area: ``t = sqrt(1 - u)``, ``(b1, b2) = (1 - t, t v)`` (Mitsuba 3's
+    ``warp.square_to_uniform_triangle``; Pharr, Jakob & Humphreys, PBRT 4th ed., section A.5.5)."""
+    t = dr.safe_sqrt(1.0 - u)
+    return 1.0 - t, t * v
+
+
+def unit_and_length(v):
+    """``(v / |v|, |v|)`` of a Dr.Jit 3-vector; the zero vector gives ``(0, 0)`` instead of NaN.
+
+    Parameter ``v``: a 3-vector array. It is divided by its largest component first, so that
+    no square overflows float32: ``|v|`` is finite (and the direction exact) for every finite
+    ``v``, where a plain norm overflows from about the square root of the largest float.
+    """
+    largest = dr.maximum(dr.maximum(dr.abs(v.x), dr.abs(v.y)), dr.abs(v.z))
+    scaled = v * dr.rcp(dr.maximum(largest, 1e-30))
+    scaled_length = dr.norm(scaled)  # in [1, sqrt(3)] unless v = 0
+    return scaled * dr.rcp(dr.maximum(scaled_length, 1e-30)), scaled_length * largest

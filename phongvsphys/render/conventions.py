@@ -9,22 +9,16 @@ from __future__ import annotations
 
 import drjit as dr
 import mitsuba as mi
-import numpy as np
 
 from .. import model
-from ..lights import AreaLight, SpotLight
+from ..lights.delta import OPENGL_MAX_EXPONENT
 from .environment import occluded_environment, unoccluded_environment
 from .factors import CONVENTIONS, PRESETS, Factors
-from .shading import (_AreaPairs, _colour, _incidence, _point, _scalar, _shadowed, _spot_opengl, _spot_own,
-                      _sum_colours, _visible, _area_point)
+from .shading import _AreaPairs, _colour, _scalar, _shadowed, _sum_colours, _visible
 
 
 #: OpenGL 2.1's default light-model ambient colour (GL_LIGHT_MODEL_AMBIENT, Table 2.11).
 OPENGL_DEFAULT_GLOBAL_AMBIENT = (0.2, 0.2, 0.2)
-
-
-#: The largest shininess and spot exponent glMaterial / glLight accept (spec section 2.14.2).
-OPENGL_MAX_EXPONENT = 128.0
 
 
 class OpenGLConvention:
@@ -38,9 +32,7 @@ class OpenGLConvention:
             raise ValueError(f"material.shininess must be in 0..128 for the opengl convention, "
                              f"got {material.shininess!r}")
         for index, light in enumerate(lights):
-            if isinstance(light, SpotLight) and (light.exponent or 0.0) > OPENGL_MAX_EXPONENT:
-                raise ValueError(f"lights[{index}].exponent must be in 0..128 for the opengl convention, "
-                                 f"got {light.exponent!r}")
+            light.check_opengl(f"lights[{index}]")
 
     def ambient(self, mat, surface, ambient_lights, context):
         ambient_sum = _sum_colours(light.intensity for light in ambient_lights)
@@ -48,21 +40,23 @@ class OpenGLConvention:
         return mat.emission + mat.ambient * _colour(global_ambient)
 
     def point_light(self, mat, light, surface, context):
-        incidence = _incidence(light, surface.position)
-        spot = _spot_opengl(light, incidence.to_light, light.exponent or 0.0) if isinstance(light, SpotLight) else 1.0
+        incidence = light.incidence(surface.position)
         visible = _visible(context.visibility, surface.position, incidence, surface.geometric_normal)
-        return self._term(mat, light, surface.normal, surface.view, incidence, spot, incidence.positional, 1.0,
+        return self._term(mat, light, surface.normal, surface.view, incidence, light.opengl_falloff(incidence), 1.0,
                           visible)
 
     def area_light(self, mat, light, surface, context):
-        pairs = _AreaPairs(light, surface, lambda p: p.quadrature_points(light))
-        visible = _visible(context.visibility, pairs.position, pairs.incidence, pairs.geometric_normal)
-        term = self._term(mat, light, pairs.normal, pairs.view, pairs.incidence, 1.0, False,
-                          _scalar(1.0 / pairs.sample_count), visible)
+        """``samples`` positional GL lights at the light's quadrature points, ``1/S`` of it each."""
+        pairs = _AreaPairs(light, surface)
+        uv = pairs.quadrature_uv(light)
+        incidence = light.emission_at(uv.x, uv.y, pairs.position)
+        visible = _visible(context.visibility, pairs.position, incidence, pairs.geometric_normal)
+        term = self._term(mat, light, pairs.normal, pairs.view, incidence, 1.0, _scalar(1.0 / pairs.sample_count),
+                          visible)
         return dr.block_sum(term, pairs.sample_count)
 
     @staticmethod
-    def _term(mat, light, normal, view, incidence, spot, attenuated, weight, visible):
+    def _term(mat, light, normal, view, incidence, spot, weight, visible):
         """``att spot (a_m a_i + (N.L)+ d_m d_i + f (N.H)+^s s_m s_i)``; shadows spare the ambient part."""
         n_dot_l = dr.dot(normal, incidence.to_light)
         n_dot_h = model.lobe("blinn").cosine(normal, incidence.to_light, view)  # OpenGL always uses H
@@ -70,8 +64,8 @@ class OpenGLConvention:
         direct = (_colour(light.intensity) * mat.diffuse * model.lambert(normal, incidence.to_light)
                   + _colour(light.specular) * mat.specular * specular)
         factor = spot * weight
-        if attenuated:
-            factor = factor * model.distance_attenuation(incidence.distance, *[_scalar(c) for c in light.attenuation])
+        if incidence.positional:
+            factor = factor * light.attenuation_at(incidence.distance)
         if incidence.cos_emitter is not None:
             factor = dr.select(incidence.cos_emitter > 0.0, factor, 0.0)
         return (_colour(light.ambient) * mat.ambient + _shadowed(direct, visible)) * factor
@@ -128,11 +122,7 @@ class ChainConvention:
         colour = intensity * diffuse + specular_colour * specular
         factor = spot * weight * emitter_scale
         if incidence.positional:
-            if isinstance(light, AreaLight):
-                lecture_attenuation = 1.0  # the lecture's area light: no distance attenuation
-            else:
-                lecture_attenuation = model.distance_attenuation(incidence.distance,
-                                                                 *[_scalar(c) for c in light.attenuation])
+            lecture_attenuation = light.attenuation_at(incidence.distance)  # 1 for the lecture's area light
             inverse_square = model.distance_attenuation(dr.maximum(incidence.distance, 1e-15), 0.0, 0.0, 1.0)
             factor = factor * sw.pick("inverse_square", inverse_square, lecture_attenuation)
         if incidence.cos_emitter is not None:
@@ -143,44 +133,33 @@ class ChainConvention:
 
     def point_light(self, mat, light, surface, context):
         sw = context.switches
-        incidence = _incidence(light, surface.position)
-        spot = 1.0
-        if isinstance(light, SpotLight):
-            spot = sw.pick("light_shapes", _spot_own(light, incidence.to_light),
-                           _spot_opengl(light, incidence.to_light, light.lecture_exponent))
-        visible = _visible(context.visibility, surface.position, incidence, surface.geometric_normal) if sw.needed("shadows") else None
+        incidence = light.incidence(surface.position)
+        spot = sw.pick("light_shapes", light.own_falloff(incidence), light.lecture_falloff(incidence))
+        visible = (_visible(context.visibility, surface.position, incidence, surface.geometric_normal)
+                   if sw.needed("shadows") else None)
         return self._light_term(sw, mat, light, surface.normal, surface.view, incidence, spot, 1.0, 1.0,
                                 visible, context)
 
     def area_light(self, mat, light, surface, context):
-        """Lecture: a point light at the centre. ``light_shapes``: ``samples`` points over the
-        surface, at the fixed quadrature points, or with a ``seed`` randomly shifted per shading
-        point (unbiased, stratified). Each carries ``1/S`` of the light."""
-        switches = {}
-
-        def on_light(pairs):
-            sw = switches["pairs"] = context.switches.at(pairs.point_index)
-            centre = _point(light.center)
-            if not sw.needed("light_shapes"):
-                return centre + dr.zeros(mi.Point3f, dr.width(pairs.point_index))
-            if context.seed is None:
-                surface_point = pairs.quadrature_points(light)
-            else:
-                uv = light.sample_uv()
-                table = mi.Point2f(np.ascontiguousarray(uv.T.astype(np.float32)))
-                fixed = dr.gather(mi.Point2f, table, pairs.sample_index)
+        """Lecture: a point light at the centre (:meth:`~phongvsphys.lights.SurfaceLight.centre_emission`).
+        ``light_shapes``: ``samples`` points over the surface, at the fixed quadrature points,
+        or with a ``seed`` randomly shifted per shading point (unbiased, stratified). Each
+        carries ``1/S`` of the light."""
+        pairs = _AreaPairs(light, surface)
+        sw = context.switches.at(pairs.point_index)
+        incidence = light.centre_emission(pairs.position)
+        if sw.needed("light_shapes"):
+            uv = pairs.quadrature_uv(light)
+            if context.seed is not None:
                 shift = dr.gather(mi.Point2f, context.random_2d(context.point_ids(surface.count),
                                                                 stream=context.next_stream()), pairs.point_index)
-                shifted = fixed + shift
-                surface_point = _area_point(light, shifted.x - dr.floor(shifted.x), shifted.y - dr.floor(shifted.y))
-            return sw.pick("light_shapes", surface_point, centre)
-
-        pairs = _AreaPairs(light, surface, on_light)
-        sw = switches["pairs"]
-        incidence = pairs.incidence
+                uv = uv + shift
+                uv = uv - dr.floor(uv)
+            incidence = light.emission_at(uv.x, uv.y, pairs.position).select(sw.mask("light_shapes"), incidence)
         # Radiometric units: a patch of A/S of a Lambertian emitter has intensity L_e (A/S) cos(theta_e).
-        emitter_scale = sw.pick("radiometric", incidence.cos_emitter * _scalar(light.area), 1.0)
-        visible = _visible(context.visibility, pairs.position, incidence, pairs.geometric_normal) if sw.needed("shadows") else None
+        emitter_scale = sw.pick("radiometric", incidence.emitter_area, 1.0)
+        visible = (_visible(context.visibility, pairs.position, incidence, pairs.geometric_normal)
+                   if sw.needed("shadows") else None)
         term = self._light_term(sw, mat.at(pairs.point_index), light, pairs.normal, pairs.view, incidence, 1.0,
                                 emitter_scale, _scalar(1.0 / pairs.sample_count), visible, context)
         return dr.block_sum(term, pairs.sample_count)

@@ -13,7 +13,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from ..lights import LIGHT_TYPES, AmbientLight, AreaLight, Material
+from ..lights import LIGHT_TYPES, Material
 from .conventions import ChainConvention, convention as _convention
 from .factors import Factors, _Switches
 from .shading import _Context, _eye_points, _MaterialValues, _Surface, _to_array3, _unit_and_length
@@ -148,14 +148,9 @@ def shade(position, normal, eye, material, lights, convention="lecture", visibil
         raise ValueError("lanes (one combination of factors per point) need a Factors convention")
     context = _Context(_Switches(factors, lanes), visibility, seed, int(env_samples), environment)
 
-    result = conv.ambient(mat, surface, [light for light in lights if isinstance(light, AmbientLight)], context)
-    for light in lights:  # a loop over lights, not over points
-        if isinstance(light, AmbientLight):
-            continue
-        if isinstance(light, AreaLight):
-            result = result + conv.area_light(mat, light, surface, context)
-        else:
-            result = result + conv.point_light(mat, light, surface, context)
+    result = conv.ambient(mat, surface, [light for light in lights if light.is_ambient], context)
+    for light in lights:  # a loop over lights, not over points; each light picks its term of the convention
+        result = result + light.reflected(conv, mat, surface, context)
     result = dr.select(valid, conv.finish(result), 0.0)
     if numpy_in:
         return np.ascontiguousarray(np.asarray(result, dtype=np.float32).T)

@@ -122,6 +122,10 @@ class _Switches:
             return dr.select(self.flags[name], on, off)
         return on if getattr(self.factors, name) else off
 
+    def mask(self, name: str):
+        """Where factor ``name`` is on: a Python bool, or a mask in the kernel."""
+        return self.flags[name] if self.in_kernel else bool(getattr(self.factors, name))
+
     def needed(self, name: str) -> bool:
         """Whether the ``on`` version of factor ``name`` must be computed at all."""
         return self.in_kernel or getattr(self.factors, name)

@@ -19,7 +19,8 @@
   an ``area`` emitter on a ``rectangle`` or ``disk`` shape ->
   :class:`~phongvsphys.lights.AreaLight` (centre and half axes from the shape's ``to_world``,
   emitting on the side of the shape's normal, which honours ``flip_normals``; a textured
-  radiance by its mean). Anything else is a ``ValueError`` naming the emitter. Mitsuba's
+  radiance by its mean), on a triangle mesh (``ply``, ``obj``, ``cube``, ...) ->
+  :class:`~phongvsphys.lights.MeshAreaLight` (its world-space triangles and vertex normals). Anything else is a ``ValueError`` naming the emitter. Mitsuba's
   lights have no attenuation constants: the lecture's come from the scene (``f_att``,
   :func:`phongvsphys.scene_io.lecture_constants`), else ``(1, 0, 0)``.
 """
@@ -104,11 +105,13 @@ def _area_light(emitter, area_samples: int):
 
     shape = emitter.get_shape()
     owner = f"area emitter '{_name(emitter)}' on shape '{_name(shape)}'"
-    if shape.class_name() not in AREA_SHAPE_CLASSES:
+    if shape.class_name() not in AREA_SHAPE_CLASSES and not shape.is_mesh():
         raise ValueError(f"{owner}: area lights are supported on {', '.join(AREA_SHAPE_CLASSES.values())} "
-                         f"shapes only, not {shape.class_name()}")
+                         f"and triangle-mesh shapes (ply, obj, cube, ...) only, not {shape.class_name()}")
     params = mi.traverse(emitter)
     radiance = _rgb(params["radiance.value"]) if "radiance.value" in params else _mean_area_radiance(emitter)
+    if shape.class_name() not in AREA_SHAPE_CLASSES:
+        return _mesh_light(shape, radiance, area_samples, owner)
     m = _matrix(mi.traverse(shape)["to_world"])
     # Both shapes are [-1,1]^2 / the unit disk at z = 0 in local space: the images of the
     # local x and y axes are the half axes, the image of the origin is the centre.
@@ -132,13 +135,64 @@ def _area_light(emitter, area_samples: int):
         raise ValueError(f"{owner}: {exc}") from None
 
 
+def _mesh_light(shape, radiance, area_samples: int, owner: str):
+    """The :class:`~phongvsphys.lights.MeshAreaLight` of an area emitter on a triangle mesh.
+
+    Mitsuba stores a mesh's vertices in world space. Its emitting side is the one Mitsuba
+    samples (``sample_position``'s normal, which honours ``flip_normals``): where that
+    disagrees with the winding (and the vertex normals), both are reversed.
+    """
+    import mitsuba as mi
+
+    from ..lights import MeshAreaLight
+
+    params = mi.traverse(shape)
+    positions = np.asarray(params["vertex_positions"], dtype=np.float64).reshape(-1, 3)
+    faces = np.asarray(params["faces"], dtype=np.int64).reshape(-1, 3)
+    normals = None
+    if shape.has_vertex_normals():
+        normals = np.asarray(params["vertex_normals"], dtype=np.float64).reshape(-1, 3)
+    ps = shape.sample_position(0.0, mi.Point2f(0.5, 0.5))
+    point, side = (np.asarray(v, dtype=np.float64).reshape(3, -1)[:, 0] for v in (ps.p, ps.n))
+    if np.dot(_mesh_normal_at(positions, faces, normals, point), side) < 0.0:
+        faces = faces[:, ::-1]
+        normals = None if normals is None else -normals
+    try:
+        return MeshAreaLight.from_arrays(positions, faces, radiance, normals=normals, samples=area_samples)
+    except ValueError as exc:
+        raise ValueError(f"{owner}: {exc}") from None
+
+
+def _mesh_normal_at(positions, faces, normals, point) -> np.ndarray:
+    """The emitting-side normal that :class:`~phongvsphys.lights.MeshAreaLight` gives at
+    ``point`` of the mesh: of the triangle closest to it, interpolated or the face's."""
+    corners = positions[faces]
+    e1, e2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
+    face = np.cross(e1, e2)
+    # Barycentrics of the point's projection onto each triangle's plane (Ericson, Real-Time
+    # Collision Detection, 2005, section 3.4), and its distance to the plane and the triangle.
+    d = point[None, :] - corners[:, 0]
+    d11, d12, d22 = (np.einsum("fj,fj->f", a, b) for a, b in ((e1, e1), (e1, e2), (e2, e2)))
+    d1, d2 = np.einsum("fj,fj->f", d, e1), np.einsum("fj,fj->f", d, e2)
+    denominator = np.where(d11 * d22 - d12 * d12 == 0.0, 1.0, d11 * d22 - d12 * d12)
+    b1, b2 = (d22 * d1 - d12 * d2) / denominator, (d11 * d2 - d12 * d1) / denominator
+    outside = np.maximum(0.0, -b1) + np.maximum(0.0, -b2) + np.maximum(0.0, b1 + b2 - 1.0)
+    plane = np.abs(np.einsum("fj,fj->f", d, face)) / np.maximum(np.linalg.norm(face, axis=1), 1e-300)
+    best = int(np.argmin(plane + outside * np.sqrt(np.maximum(d11, d22))))
+    if normals is None:
+        return face[best]
+    b = np.array([1.0 - b1[best] - b2[best], b1[best], b2[best]])
+    return (b[:, None] * normals[faces[best]]).sum(axis=0)
+
+
 def lights_from_scene(scene, area_samples: int = 256, attenuation=None, spot_exponent=None) -> list:
     """The scene's emitters as :mod:`phongvsphys.lights` values (see the module docstring).
 
     Parameter ``scene``: a loaded ``mi.Scene``. Parameter ``area_samples``: the number of
     quadrature points of each area light (``AreaLight.samples``). Raises ``ValueError``
-    naming any emitter that is not ``point``, ``spot``, ``directional``, ``constant``, or
-    ``area`` on a ``rectangle`` / ``disk`` shape, or whose colour is a texture.
+    naming any emitter that is not ``point``, ``spot``, ``directional``, ``constant``, an
+    environment, or ``area`` on a ``rectangle`` / ``disk`` / triangle-mesh shape, or whose
+    colour is a texture.
     ``attenuation`` (c1, c2, c3) and ``spot_exponent``: the lecture's constants for the
     scene's point and spot lights (Mitsuba's lights have neither; default: none, and
     :attr:`~phongvsphys.lights.SpotLight.lecture_exponent`'s fit).
@@ -156,7 +210,7 @@ def lights_from_scene(scene, area_samples: int = 256, attenuation=None, spot_exp
         if kind is None:
             raise ValueError(f"emitter '{_name(emitter)}' of class {emitter.class_name()} is not supported by "
                              f"render_hack; supported: {', '.join(SUPPORTED_EMITTERS)} "
-                             f"(area on {'/'.join(AREA_SHAPE_CLASSES.values())} shapes)")
+                             f"(area on {'/'.join(AREA_SHAPE_CLASSES.values())} and triangle-mesh shapes)")
         params = mi.traverse(emitter)
         if kind == "point":
             position = np.asarray(params["position"], dtype=np.float64).reshape(3, -1)[:, 0]

@@ -1,6 +1,7 @@
 """What every convention of :func:`phongvsphys.render.evaluator.shade` shares: the shading
-points, the material's values, where each light is seen from them (incidence, spot falloffs,
-an area light's (point x sample) pairs), visibility, and the random numbers.
+points, the material's values, an area light's (point x sample) pairs, visibility, and the
+random numbers. Where each light is seen from the points, and its factors, the lights answer
+themselves (:mod:`phongvsphys.lights`).
 
 Why everything enters as an opaque Dr.Jit value: a Python float used in a traced expression
 is baked into the kernel as a literal, so a new light position or colour would compile a new
@@ -11,43 +12,19 @@ falloff kind) changes the kernel.
 
 from __future__ import annotations
 
-import math
-
 import drjit as dr
 import mitsuba as mi
 import numpy as np
 
 from .. import model
-from ..lights import AreaLight, DirectionalLight, Material, SpotLight
+from ..lights import Incidence, Material, SurfaceLight
+from ..lights.values import opaque_colour, opaque_point, opaque_scalar, opaque_vector
 
 
-def _colour(rgb):
-    return dr.opaque(mi.Color3f, tuple(rgb))
-
-
-def _scalar(value):
-    return dr.opaque(mi.Float, float(value))
-
-
-def _vector(xyz):
-    return dr.opaque(mi.Vector3f, tuple(xyz))
-
-
-def _point(xyz):
-    return dr.opaque(mi.Point3f, tuple(xyz))
-
-
-def _unit_and_length(v):
-    """``(v / |v|, |v|)``; the zero vector gives ``(0, 0)`` instead of NaN.
-
-    The vector is divided by its largest component first, so that no square overflows
-    float32: ``|v|`` is finite (and the direction exact) for every finite ``v``, up to
-    3.4e38 / sqrt(3) per component, where a plain norm overflows from about 1.8e19.
-    """
-    largest = dr.maximum(dr.maximum(dr.abs(v.x), dr.abs(v.y)), dr.abs(v.z))
-    scaled = v * dr.rcp(dr.maximum(largest, 1e-30))
-    scaled_length = dr.norm(scaled)  # in [1, sqrt(3)] unless v = 0
-    return scaled * dr.rcp(dr.maximum(scaled_length, 1e-30)), scaled_length * largest
+# The opaque helpers and the guarded normalisation, under the names the conventions use.
+_colour, _scalar, _vector, _point = opaque_colour, opaque_scalar, opaque_vector, opaque_point
+_unit_and_length = model.unit_and_length
+_Incidence = Incidence
 
 
 def _sum_colours(colours):
@@ -93,57 +70,11 @@ def _eye_points(eye, count):
     return _to_array3(eye, mi.Point3f, "eye", count)
 
 
-class _Incidence:
-    """Where one light is seen from a batch of points.
-
-    ``to_light`` L (unit), ``distance`` (``dr.inf`` for directional lights), ``positional``
-    (a Python bool: OpenGL's w != 0), and for area lights the emitter cosine ``cos_emitter``.
-    """
-
-    def __init__(self, to_light, distance, positional, cos_emitter=None):
-        self.to_light, self.distance, self.positional = to_light, distance, positional
-        self.cos_emitter = cos_emitter
-
-
-def _incidence(light, points):
-    if isinstance(light, DirectionalLight):
-        to_light = dr.zeros(mi.Vector3f, dr.width(points)) + _vector(light.to_light)
-        return _Incidence(to_light, dr.full(mi.Float, dr.inf, dr.width(points)), positional=False)
-    to_light, distance = _unit_and_length(mi.Vector3f(_point(light.position) - points))
-    return _Incidence(to_light, distance, positional=True)
-
-
-def _spot_cosine(light: SpotLight, to_light):
-    """Cosine of the angle between the spot axis and the direction from the light to the point."""
-    return dr.dot(-to_light, _vector(light.axis))
-
-
-def _spot_opengl(light: SpotLight, to_light, exponent):
-    return model.spot_falloff_opengl(_spot_cosine(light, to_light), _scalar(light.cutoff_deg), _scalar(exponent))
-
-
-def _spot_own(light: SpotLight, to_light):
-    """The spot's own falloff: OpenGL's ``cos^e`` if it has an exponent, else Mitsuba's ramp."""
-    if light.falloff == "opengl":
-        return _spot_opengl(light, to_light, light.exponent)
-    to_rad = math.pi / 180.0
-    cutoff_deg = _scalar(light.cutoff_deg)
-    falloff = model.spot_falloff_mitsuba(_spot_cosine(light, to_light), cutoff_deg * to_rad,
-                                         _scalar(light.beam_width) * to_rad)
-    return dr.select(cutoff_deg >= 180.0, 1.0, falloff)  # 180: not a spot (OpenGL's rule, kept everywhere)
-
-
-def _area_point(light: AreaLight, u, v):
-    """The point of ``light`` at unit-square coordinates ``(u, v)``, uniform in area
-    (:meth:`~phongvsphys.lights.AreaLight.offsets`), from its opaque centre and half axes."""
-    a, b = light.offsets(u, v)
-    return _point(light.center) + a * _vector(light.half_u) + b * _vector(light.half_v)
-
-
 class _AreaPairs:
-    """All (point, light sample) pairs of an area light, flattened point-major (width N*S)."""
+    """All (point, light sample) pairs of an area light, flattened point-major (width N*S):
+    the shading points' values gathered per pair."""
 
-    def __init__(self, light: AreaLight, surface, on_light_of):
+    def __init__(self, light: SurfaceLight, surface):
         count, sample_count = surface.count, light.samples
         pair = dr.arange(mi.UInt32, count * sample_count)
         per_point = dr.opaque(mi.UInt32, sample_count)
@@ -154,16 +85,11 @@ class _AreaPairs:
         self.normal = dr.gather(mi.Vector3f, surface.normal, self.point_index)
         self.geometric_normal = dr.gather(mi.Vector3f, surface.geometric_normal, self.point_index)
         self.view = dr.gather(mi.Vector3f, surface.view, self.point_index)
-        to_light, distance = _unit_and_length(mi.Vector3f(on_light_of(self) - self.position))
-        # One-sided emitter: it lights only points on the side its normal faces.
-        cos_emitter = dr.maximum(dr.dot(_vector(light.normal), -to_light), 0.0)
-        self.incidence = _Incidence(to_light, distance, positional=True, cos_emitter=cos_emitter)
 
-    def quadrature_points(self, light: AreaLight):
-        """The light's fixed quadrature points (:meth:`AreaLight.sample_points`) of each pair."""
-        points = light.sample_points()
-        table = mi.Point3f(np.ascontiguousarray(points.T.astype(np.float32)))
-        return dr.gather(mi.Point3f, table, self.sample_index)
+    def quadrature_uv(self, light: SurfaceLight):
+        """The light's fixed quadrature points (:meth:`SurfaceLight.sample_uv`) of each pair."""
+        table = mi.Point2f(np.ascontiguousarray(light.sample_uv().T.astype(np.float32)))
+        return dr.gather(mi.Point2f, table, self.sample_index)
 
 
 def _visible(visibility, points, incidence, normals):

@@ -1,0 +1,113 @@
+"""Validation of the lights' and the material's values, and their entry into Dr.Jit kernels.
+
+Each validator returns the normalised value or raises ``ValueError`` naming the argument and
+the value. The ``opaque_*`` helpers make a Python value an opaque Dr.Jit constant (device
+memory): a Python float used in a traced expression is baked into the kernel as a literal,
+so a new light position or colour would compile a new kernel.
+"""
+
+from __future__ import annotations
+
+import math
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+
+
+def finite_float(value, name: str) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(number):
+        raise ValueError(f"{name} must be finite, got {number!r}")  # a plain float, not NumPy's repr
+    return number
+
+
+def triple(value, name: str, what: str) -> tuple[float, float, float]:
+    """Three finite floats from a 3-sequence, or a ``ValueError`` saying ``name`` must be ``what``."""
+    try:
+        components = tuple(value)
+    except TypeError:
+        raise ValueError(f"{name} must be {what}, got {value!r}") from None
+    if len(components) != 3:
+        raise ValueError(f"{name} must be {what}, got {value!r}")
+    return tuple(finite_float(c, name) for c in components)
+
+
+def colour(value, name: str) -> tuple[float, float, float]:
+    """A colour: a float or an RGB triple of finite values >= 0, as a 3-tuple."""
+    if isinstance(value, (int, float, np.floating, np.integer)):
+        value = (value, value, value)
+    result = triple(value, name, "a number or an RGB triple")
+    if any(c < 0.0 for c in result):
+        raise ValueError(f"{name} must be >= 0 in every channel, got {value!r}")
+    return result
+
+
+def vector(value, name: str, nonzero: bool = False) -> tuple[float, float, float]:
+    """A 3-vector of finite floats; ``nonzero`` rejects the zero vector (a direction)."""
+    result = triple(value, name, "a 3-vector")
+    if nonzero and math.sqrt(sum(c * c for c in result)) == 0.0:
+        raise ValueError(f"{name} must not be the zero vector, got {result!r}")  # plain floats, not NumPy's reprs
+    return result
+
+
+def non_negative(value, name: str) -> float:
+    number = finite_float(value, name)
+    if number < 0.0:
+        raise ValueError(f"{name} must be >= 0, got {value!r}")
+    return number
+
+
+def count(value, name: str) -> int:
+    """An integer >= 1 (not a bool)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    return int(value)
+
+
+def attenuation(value, name: str = "attenuation") -> tuple[float, float, float]:
+    """OpenGL's (k_c, k_l, k_q): each >= 0 (glLight rejects negatives), not all zero."""
+    result = tuple(non_negative(c, name) for c in triple(value, name, "a triple (c1, c2, c3)"))
+    if not any(result):
+        raise ValueError(f"{name} must not be all zero (1/(c1 + c2 d + c3 d^2) would divide by zero), got {value!r}")
+    return result
+
+
+def store(obj, name: str, value) -> None:
+    object.__setattr__(obj, name, value)  # frozen dataclasses store validated values this way
+
+
+def normalize(v) -> tuple[float, float, float]:
+    length = math.sqrt(sum(c * c for c in v))
+    return tuple(c / length for c in v)
+
+
+def cross(a, b) -> tuple[float, float, float]:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def light_colours(light, main: str = "intensity") -> None:
+    """Validate the ambient and specular colours every light but the ambient one carries
+    (``specular=None``: the light's ``main`` colour)."""
+    store(light, "ambient", colour(light.ambient, "ambient"))
+    specular = getattr(light, main) if light.specular is None else light.specular
+    store(light, "specular", colour(specular, "specular"))
+
+
+def opaque_colour(rgb):
+    return dr.opaque(mi.Color3f, tuple(rgb))
+
+
+def opaque_scalar(value):
+    return dr.opaque(mi.Float, float(value))
+
+
+def opaque_vector(xyz):
+    return dr.opaque(mi.Vector3f, tuple(xyz))
+
+
+def opaque_point(xyz):
+    return dr.opaque(mi.Point3f, tuple(xyz))
