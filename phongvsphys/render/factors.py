@@ -35,7 +35,8 @@ class Factors:
       environment's visibility: Monte Carlo with the BRDF's own sampling; for an environment
       map also its directional variation (the unoccluded term uses its mean).
     - ``light_shapes``: an area light sampled over its surface instead of a point at its
-      centre; a spot light's own falloff (Mitsuba's linear ramp) instead of the lecture's
+      centre (a mesh light's: its area-weighted centroid,
+      :meth:`~phongvsphys.lights.MeshAreaLight.centre_emission`); a spot light's own falloff (Mitsuba's linear ramp) instead of the lecture's
       (OpenGL) ``cos^e`` (:attr:`~phongvsphys.lights.SpotLight.lecture_exponent`).
 
     ``traced=True`` switches the factors inside the compiled kernel (as opaque values), so

@@ -138,9 +138,9 @@ def _area_light(emitter, area_samples: int):
 def _mesh_light(shape, radiance, area_samples: int, owner: str):
     """The :class:`~phongvsphys.lights.MeshAreaLight` of an area emitter on a triangle mesh.
 
-    Mitsuba stores a mesh's vertices in world space. Its emitting side is the one Mitsuba
-    samples (``sample_position``'s normal, which honours ``flip_normals``): where that
-    disagrees with the winding (and the vertex normals), both are reversed.
+    Mitsuba stores a mesh's vertices in world space. Its emitting side is that of the vertex
+    normals where it has them and of the winding where not, both reversed by ``flip_normals``
+    (``Shape::has_flipped_normals``).
     """
     import mitsuba as mi
 
@@ -149,40 +149,16 @@ def _mesh_light(shape, radiance, area_samples: int, owner: str):
     params = mi.traverse(shape)
     positions = np.asarray(params["vertex_positions"], dtype=np.float64).reshape(-1, 3)
     faces = np.asarray(params["faces"], dtype=np.int64).reshape(-1, 3)
-    normals = None
-    if shape.has_vertex_normals():
-        normals = np.asarray(params["vertex_normals"], dtype=np.float64).reshape(-1, 3)
-    ps = shape.sample_position(0.0, mi.Point2f(0.5, 0.5))
-    point, side = (np.asarray(v, dtype=np.float64).reshape(3, -1)[:, 0] for v in (ps.p, ps.n))
-    if np.dot(_mesh_normal_at(positions, faces, normals, point), side) < 0.0:
+    normals = np.asarray(params["vertex_normals"], dtype=np.float64).reshape(-1, 3) if "vertex_normals" in params else None
+    if normals is not None and normals.shape != positions.shape:
+        normals = None  # a mesh without vertex normals: the face normals
+    if shape.has_flipped_normals():
         faces = faces[:, ::-1]
         normals = None if normals is None else -normals
     try:
         return MeshAreaLight.from_arrays(positions, faces, radiance, normals=normals, samples=area_samples)
     except ValueError as exc:
         raise ValueError(f"{owner}: {exc}") from None
-
-
-def _mesh_normal_at(positions, faces, normals, point) -> np.ndarray:
-    """The emitting-side normal that :class:`~phongvsphys.lights.MeshAreaLight` gives at
-    ``point`` of the mesh: of the triangle closest to it, interpolated or the face's."""
-    corners = positions[faces]
-    e1, e2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
-    face = np.cross(e1, e2)
-    # Barycentrics of the point's projection onto each triangle's plane (Ericson, Real-Time
-    # Collision Detection, 2005, section 3.4), and its distance to the plane and the triangle.
-    d = point[None, :] - corners[:, 0]
-    d11, d12, d22 = (np.einsum("fj,fj->f", a, b) for a, b in ((e1, e1), (e1, e2), (e2, e2)))
-    d1, d2 = np.einsum("fj,fj->f", d, e1), np.einsum("fj,fj->f", d, e2)
-    denominator = np.where(d11 * d22 - d12 * d12 == 0.0, 1.0, d11 * d22 - d12 * d12)
-    b1, b2 = (d22 * d1 - d12 * d2) / denominator, (d11 * d2 - d12 * d1) / denominator
-    outside = np.maximum(0.0, -b1) + np.maximum(0.0, -b2) + np.maximum(0.0, b1 + b2 - 1.0)
-    plane = np.abs(np.einsum("fj,fj->f", d, face)) / np.maximum(np.linalg.norm(face, axis=1), 1e-300)
-    best = int(np.argmin(plane + outside * np.sqrt(np.maximum(d11, d22))))
-    if normals is None:
-        return face[best]
-    b = np.array([1.0 - b1[best] - b2[best], b1[best], b2[best]])
-    return (b[:, None] * normals[faces[best]]).sum(axis=0)
 
 
 def lights_from_scene(scene, area_samples: int = 256, attenuation=None, spot_exponent=None) -> list:
