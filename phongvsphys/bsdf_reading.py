@@ -163,9 +163,7 @@ def _phong_equivalent(bsdf, params, name: str, lobe: str) -> PhongEquivalent:
                             ("exponent", held.exponent)):
             if value is None:
                 raise KeyError(what)
-        return PhongEquivalent(_rgb(held.diffuse_rgb), _rgb(held.specular_rgb), float(held.exponent), held.lobe,
-                               normalized=bool(held.normalized),
-                               ensure_energy_conservation=bool(held.ensure_energy_conservation))
+        return held.equivalent(diffuse=_rgb(held.diffuse_rgb))
     if name == "phong":  # inside a twosided BSDF: read through traverse and its description
         # (which does not show ensure_energy_conservation: its default, on, is assumed)
         described_lobe, normalized = _described_phong(bsdf)

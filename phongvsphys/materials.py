@@ -18,7 +18,9 @@ from . import model
 
 @dataclass(frozen=True)
 class PhongEquivalent:
-    """A Phong material: RGB ``diffuse`` (k_d) and ``specular`` (k_s), ``exponent`` n, ``lobe``.
+    """A Phong material: RGB ``diffuse`` (k_d) and ``specular`` (k_s), ``exponent`` n, ``lobe``
+    (a :class:`phongvsphys.model.SpecularLobe`, or its name; default
+    :data:`phongvsphys.model.DEFAULT_LOBE`).
 
     ``normalized``: whether the lobe carries its energy normalisation (the ``phong`` plugin's
     ``normalized``); ``ensure_energy_conservation``: whether the plugin scales ``k_d`` and
@@ -30,9 +32,13 @@ class PhongEquivalent:
     diffuse: tuple[float, float, float]
     specular: tuple[float, float, float]
     exponent: float
-    lobe: str = "blinn"
+    lobe: model.SpecularLobe = model.DEFAULT_LOBE
     normalized: bool = True
     ensure_energy_conservation: bool = True
+
+    def __post_init__(self):
+        # The lobe field holds the lobe object (given by name or as the object; ValueError otherwise).
+        object.__setattr__(self, "lobe", model.lobe(self.lobe))
 
     @property
     def energy_scale(self) -> float:

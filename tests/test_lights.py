@@ -120,3 +120,29 @@ def test_area_light_samples_are_on_the_surface_and_stratified():
     r2 = np.sum(p ** 2, axis=1)
     assert np.all(r2 <= 1.0) and np.mean(r2) == pytest.approx(0.5, abs=2e-3)
     assert np.allclose(p.mean(axis=0), 0.0, atol=1e-2)
+
+
+def test_every_phong_material_type_holds_the_lobe_object_and_has_one_default_lobe():
+    """Material, PhongEquivalent, PhongParams and the plugin's PhongParameters: the lobe field
+    holds the lobe object (which is also its name, for JSON and tables); one default lobe."""
+    import json
+    import pickle
+
+    import mitsuba as mi
+    from phongvsphys import fitting, model
+    from phongvsphys.materials import PhongEquivalent
+
+    held = mi.load_dict({"type": "phong"}).phong_parameters()
+    defaults = [Material().lobe, PhongEquivalent((0.5,) * 3, (0.1,) * 3, 10.0).lobe,
+                fitting.PhongParams((0.5,) * 3, (0.1,) * 3, 10.0).lobe, held.lobe]
+    assert all(lobe is model.lobe("phong") for lobe in defaults)
+    blinn = Material(lobe="blinn").lobe
+    assert blinn is model.lobe("blinn") and blinn == "blinn" and isinstance(blinn, model.BlinnLobe)
+    assert json.loads(json.dumps({"lobe": blinn})) == {"lobe": "blinn"}
+    assert pickle.loads(pickle.dumps(blinn)) is blinn
+    # The conversions, in one place: the lecture's material from a Phong material and back.
+    phong = PhongEquivalent((0.5, 0.4, 0.3), (0.2,) * 3, 30.0, "blinn")
+    lecture = Material.from_phong(phong)
+    assert (lecture.ambient, lecture.diffuse, lecture.shininess, lecture.lobe) == ((0.5, 0.4, 0.3),) * 2 + (30.0, blinn)
+    assert lecture.phong(ensure_energy_conservation=True) == phong
+    assert held.equivalent() == PhongEquivalent(held.diffuse_rgb, held.specular_rgb, held.exponent)

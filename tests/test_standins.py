@@ -237,7 +237,7 @@ def test_bad_phong_input_is_a_one_line_error():
         mapping.stand_in(PhongEquivalent(("red",) * 3, (0.2,) * 3, 10.0))
     with pytest.raises(ValueError, match="stand-in kind must be one of"):
         mapping.stand_in(PhongEquivalent((0.1,) * 3, (0.2,) * 3, 10.0), "metal")
-    with pytest.raises(ValueError, match="lobe must be 'phong' or 'blinn'"):
+    with pytest.raises(ValueError, match="lobe must be one of \\('phong', 'blinn'\\), got 'ward'"):
         mapping.physical_equivalent(PhongEquivalent((0.1,) * 3, (0.2,) * 3, 10.0, "ward"))
 
 

@@ -31,8 +31,6 @@ class PhongParams(PhongEquivalent):
     is always the normalised one.
     """
 
-    lobe: str = "blinn"
-    normalized: bool = True
     ensure_energy_conservation: bool = False
 
     def plugin_dict(self) -> dict:

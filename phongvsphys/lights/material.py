@@ -3,9 +3,10 @@ validated value type."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-from ..model import LOBES  # the lobes are defined once, beside their formulas
+from .. import model
+from ..materials import PhongEquivalent
 from .values import colour, non_negative, store
 
 
@@ -29,7 +30,7 @@ class Material:
     specular: tuple = 0.0
     shininess: float = 0.0
     emission: tuple = 0.0
-    lobe: str = field(default="phong")
+    lobe: model.SpecularLobe = model.DEFAULT_LOBE
     energy_scale: float = 1.0
 
     def __post_init__(self):
@@ -38,9 +39,28 @@ class Material:
         store(self, "specular", colour(self.specular, "specular"))
         store(self, "shininess", non_negative(self.shininess, "shininess"))
         store(self, "emission", colour(self.emission, "emission"))
-        if self.lobe not in LOBES:
-            raise ValueError(f"lobe must be one of {LOBES}, got {self.lobe!r}")
+        store(self, "lobe", model.lobe(self.lobe))  # the lobe object, given by name or as itself
         scale = non_negative(self.energy_scale, "energy_scale")
         if scale > 1.0:
             raise ValueError(f"energy_scale must be in [0, 1], got {self.energy_scale!r}")
         store(self, "energy_scale", scale)
+
+    @classmethod
+    def from_phong(cls, phong: PhongEquivalent, ambient=None, emission=0.0, energy_scale: float = 1.0) -> "Material":
+        """The lecture's material of a Phong material (:class:`~phongvsphys.materials.PhongEquivalent`
+        or a subclass): its ``k_d``, ``k_s``, exponent (``shininess``) and lobe as they are.
+
+        Parameters: ``phong``; ``ambient``, ``k_a`` (default: ``k_d``, the lecture's usual
+        choice and the ``phong`` plugin's default ``ambient_reflectance``); ``emission``;
+        ``energy_scale``, as for :class:`Material`.
+        """
+        return cls(ambient=tuple(phong.diffuse) if ambient is None else ambient, diffuse=tuple(phong.diffuse),
+                   specular=tuple(phong.specular), shininess=float(phong.exponent), emission=emission,
+                   lobe=phong.lobe, energy_scale=energy_scale)
+
+    def phong(self, normalized: bool = True, ensure_energy_conservation: bool = False) -> PhongEquivalent:
+        """This material's ``k_d``, ``k_s``, shininess and lobe as a
+        :class:`~phongvsphys.materials.PhongEquivalent` (``ambient`` and ``emission`` have no
+        place there); the flags as for that type."""
+        return PhongEquivalent(self.diffuse, self.specular, self.shininess, self.lobe, normalized=normalized,
+                               ensure_energy_conservation=ensure_energy_conservation)

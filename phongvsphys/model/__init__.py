@@ -35,7 +35,7 @@ rendering", 1994; the OpenGL 2.1 specification, section 2.14.1; Mitsuba 0.6 ``ph
 """
 
 
-from .lobes import (LOBES, BlinnLobe, PhongLobe, SpecularLobe, blinn_normalization,  # noqa: F401
+from .lobes import (DEFAULT_LOBE, LOBES, BlinnLobe, PhongLobe, SpecularLobe, blinn_normalization,  # noqa: F401
                     blinn_normalization_approx, lobe, lobe_cosine, phong_normalization, specular_albedo,
                     specular_brdf)
 from .phong_bsdf import ENERGY_TOLERANCE, PhongMixture, energy_scale, specular_sampling_weight  # noqa: F401

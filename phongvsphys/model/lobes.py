@@ -13,8 +13,12 @@ from .terms import (INV_PI, INV_TWO_PI, _frame_to_world, _local_normal, clamped_
                     half_vector, half_vector_jacobian, reflect, reflect_about, sample_cosine_power)
 
 
-class SpecularLobe:
+class SpecularLobe(str):
     """A specular lobe ``k_s ((cosine)+)^n``: what depends on which lobe it is, in one place.
+
+    A lobe is also its name (a ``str`` subclass): a material's ``lobe`` field holds the lobe
+    object, which still compares equal to, hashes as, prints and serialises (JSON, CSV) as
+    ``"phong"`` / ``"blinn"``, the ``phong`` plugin's ``lobe`` values.
 
     Each subclass provides ``cosine(normal, light_dir, view_dir)`` (the cosine raised to the
     power n), ``normalization(exponent)`` (the factor that makes it an energy-conserving
@@ -27,6 +31,14 @@ class SpecularLobe:
 
     #: The name :func:`lobe` selects the lobe by (the ``phong`` plugin's ``lobe`` value).
     name = ""
+
+    def __new__(cls, name=None):
+        if name is not None and name != cls.name:
+            raise ValueError(f"{cls.__name__} is the lobe {cls.name!r}, not {name!r}")
+        return super().__new__(cls, cls.name)
+
+    def __reduce__(self):
+        return lobe, (self.name,)  # unpickled as the one lobe of that name
 
     def brdf(self, cosine, exponent, normalized=True):
         """The lobe as a BRDF value per unit ``k_s``, from its cosine.
@@ -187,6 +199,10 @@ class BlinnLobe(SpecularLobe):
 
 #: The lobes by name, in the order the command line and the plugin document them.
 _LOBES_BY_NAME = {each.name: each for each in (PhongLobe(), BlinnLobe())}
+
+#: The one default lobe of every Phong material type: the lecture's ``(V.R)^n`` (Phong 1975),
+#: which is also the ``phong`` plugin's default (Mitsuba 0.6's modified Phong).
+DEFAULT_LOBE = _LOBES_BY_NAME["phong"]
 
 
 LOBES = tuple(_LOBES_BY_NAME)

@@ -42,6 +42,7 @@ import mitsuba as mi
 import numpy as np
 
 from .. import model
+from ..materials import PhongEquivalent
 
 PARAMETERS = ("diffuse_reflectance", "specular_reflectance", "exponent", "ambient_reflectance",
               "lobe", "normalized", "ensure_energy_conservation")
@@ -68,7 +69,7 @@ class PhongParameters:
       3-tuple of floats (a monochrome variant's one channel repeated); ``None`` for a
       spatially varying texture, and in spectral variants (a spectrum has no RGB).
     - ``exponent``: the constant exponent n as a float; ``None`` if it is a texture.
-    - ``lobe``: ``"phong"`` or ``"blinn"``; ``normalized``, ``ensure_energy_conservation``:
+    - ``lobe``: the lobe object (which is also its name, ``"phong"`` or ``"blinn"``); ``normalized``, ``ensure_energy_conservation``:
       the boolean parameters.
     - ``energy_scale``: the factor eval applies to ``k_d`` and ``k_s``: ``0.99 / max(k_d + k_s)``
       when ``ensure_energy_conservation`` is on and that maximum exceeds 1 (Mitsuba 0.6), else 1.
@@ -91,6 +92,22 @@ class PhongParameters:
     ambient_given: bool
     energy_scale: float
     specular_sampling_weight: float
+
+    def equivalent(self, diffuse=None) -> PhongEquivalent:
+        """These parameters as the project's one Phong material type: ``k_d``, ``k_s``, ``n``,
+        the lobe and both flags, the coefficients as written (not rescaled).
+
+        Parameter ``diffuse``: the ``k_d`` to use (e.g. a texture's mean); default the constant
+        ``diffuse_rgb``. Raises ``ValueError`` naming what is a texture where a constant is needed.
+        """
+        diffuse = self.diffuse_rgb if diffuse is None else tuple(float(c) for c in diffuse)
+        for what, value in (("diffuse_reflectance", diffuse), ("specular_reflectance", self.specular_rgb),
+                            ("exponent", self.exponent)):
+            if value is None:
+                raise ValueError(f"the phong BSDF's {what} is a texture, not a constant")
+        return PhongEquivalent(tuple(diffuse), tuple(self.specular_rgb), float(self.exponent), self.lobe,
+                               normalized=bool(self.normalized),
+                               ensure_energy_conservation=bool(self.ensure_energy_conservation))
 
 
 def _as_float(value):
@@ -257,7 +274,7 @@ def make_phong_bsdf_class():
                 diffuse_reflectance=self.m_diffuse, specular_reflectance=self.m_specular,
                 ambient_reflectance=self.m_ambient, exponent_texture=self.m_exponent,
                 diffuse_rgb=_constant_rgb(self.m_diffuse), specular_rgb=_constant_rgb(self.m_specular),
-                ambient_rgb=_constant_rgb(self.m_ambient), exponent=exponent, lobe=self.m_lobe.name,
+                ambient_rgb=_constant_rgb(self.m_ambient), exponent=exponent, lobe=self.m_lobe,
                 normalized=self.m_normalized, ensure_energy_conservation=self.m_ensure_energy,
                 ambient_given=self.m_ambient_given, energy_scale=self.m_scale_value,
                 specular_sampling_weight=self.m_specular_weight_value)

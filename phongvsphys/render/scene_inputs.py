@@ -238,9 +238,7 @@ def material_from_bsdf(bsdf, shape_name: str = ""):
 
     if not hasattr(bsdf, "phong_parameters"):
         equivalent = phong_equivalent(bsdf, shape_name=shape_name)
-        return (Material(ambient=equivalent.diffuse, diffuse=tuple(equivalent.diffuse),
-                         specular=tuple(equivalent.specular), shininess=equivalent.exponent, lobe=equivalent.lobe),
-                True, {})
+        return Material.from_phong(equivalent), True, {}
     held = bsdf.phong_parameters()
     where = f"phong BSDF '{bsdf.id() or plugin_name(bsdf)}' on shape '{shape_name}'"
     if held.specular_rgb is None or held.exponent is None:
@@ -260,9 +258,8 @@ def material_from_bsdf(bsdf, shape_name: str = ""):
             ambient = diffuse
             if "diffuse" in textures:
                 textures["ambient"] = textures["diffuse"]
-    material = Material(ambient=tuple(ambient), diffuse=tuple(diffuse), specular=tuple(held.specular_rgb),
-                        shininess=float(held.exponent), lobe=held.lobe,
-                        energy_scale=min(float(held.energy_scale), 1.0))
+    material = Material.from_phong(held.equivalent(diffuse=diffuse), ambient=tuple(ambient),
+                                   energy_scale=min(float(held.energy_scale), 1.0))
     return material, bool(held.normalized), textures
 
 
