@@ -27,6 +27,9 @@ from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 
+from .errors import UserError
+from .output import atomic_file
+
 #: Directories searched for libLLVM, besides drjit's own default lookup.
 LLVM_SEARCH_DIRS = (
     "/usr/lib/x86_64-linux-gnu", "/usr/lib/aarch64-linux-gnu", "/usr/lib64", "/usr/lib",
@@ -196,11 +199,9 @@ def _store_cache(cache: dict) -> None:
     if path is None:
         return
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(json.dumps(cache, indent=1))
-        os.replace(tmp, path)  # atomic: a concurrent reader never sees half a file
-    except OSError:
+        with atomic_file(path) as tmp:  # a concurrent reader never sees half a file
+            Path(tmp).write_text(json.dumps(cache, indent=1))
+    except (OSError, UserError):
         pass  # a read-only home only costs a re-probe next time
 
 

@@ -384,10 +384,12 @@ def staged_folder(out: Path, kind: str, sources=()):
 
 
 @contextlib.contextmanager
-def atomic_file(path: Path, suffix: str = ".tmp"):
+def atomic_file(path: Path, suffix: str = ".tmp", prefix: str | None = None):
     """Yield a temporary file name beside ``path``; on success it is renamed to ``path``, on
     an exception removed, so ``path`` is the old file or the whole new one, never a part.
-    ``suffix``: the temporary name's ending (some writers choose the format by it).
+    ``suffix``: the temporary name's ending (some writers choose the format by it);
+    ``prefix``: its beginning (default ``.NAME.``; a store that tells its own leftovers by
+    name gives its own).
 
     ``path`` must be a regular file or new (:func:`check_output_file`); a link is followed:
     the file it points to is replaced (beside it), the link stays. The new file has the old
@@ -396,7 +398,8 @@ def atomic_file(path: Path, suffix: str = ".tmp"):
     path = check_output_file(path)
     target = Path(os.path.realpath(path)) if path.is_symlink() else path
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=target.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}." if prefix is None else prefix, suffix=suffix,
+                               dir=target.parent)
     os.close(fd)
     try:
         try:

@@ -21,6 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import UserError
+from ..output import atomic_file
 from ..versions import installed_version, source_hash
 
 #: The modules whose code (with all they import) computes what this cache holds: the fits, and
@@ -32,8 +34,6 @@ def default_cache_dir() -> Path:
     """``$XDG_CACHE_HOME/phongvsphys/fits`` (:func:`phongvsphys.backend.cache_dir`); without a
     home folder, a per-user temporary folder (a missing home is never created)."""
     from ..backend import cache_dir
-
-    import tempfile
 
     folder = cache_dir("fits")
     return folder if folder is not None else Path(tempfile.gettempdir(), f"phongvsphys-{os.getuid()}", "fits")
@@ -100,13 +100,9 @@ class FitCache:
         file and a rename); a cache folder that cannot be written only costs a re-fit."""
         if not self.enabled:
             return
-        tmp = None
         try:
-            self.folder.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=f".{key}.", suffix=".npz", dir=self.folder)
-            with os.fdopen(fd, "wb") as f:
-                np.savez(f, meta=np.array(json.dumps(meta)), **(arrays or {}))
-            os.replace(tmp, self._path(key))
-        except OSError:
-            if tmp is not None and os.path.exists(tmp):
-                os.unlink(tmp)
+            with atomic_file(self._path(key), ".npz", prefix=f".{key}.") as tmp:
+                with open(tmp, "wb") as f:
+                    np.savez(f, meta=np.array(json.dumps(meta)), **(arrays or {}))
+        except (OSError, UserError):
+            pass  # the temporary file is removed; a folder that cannot be written only costs a re-fit

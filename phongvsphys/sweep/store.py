@@ -13,10 +13,13 @@ from __future__ import annotations
 import glob
 import json
 import os
-import tempfile
+
+from pathlib import Path
 
 import pyarrow as pa
 import pyarrow.parquet as pq
+
+from ..output import atomic_file
 
 MANIFEST = "sweep.json"
 #: What a sweep writes in its folder's ``atlas/``: the figures, their rows and their entry.
@@ -162,15 +165,9 @@ class PointStore:
     def write(self, record: dict) -> None:
         """Store one point's ``record`` (a flat dict with a ``key``) atomically."""
         table = pa.Table.from_pylist([record])
-        os.makedirs(self.points_dir, exist_ok=True)
-        fd, temporary = tempfile.mkstemp(dir=self.points_dir, prefix=".part-", suffix=".tmp")
-        os.close(fd)
-        try:
+        # ".part-*.tmp": the name :func:`_sweep_entry` knows a killed write's leftover by.
+        with atomic_file(Path(self.points_dir) / f"{record['key']}.parquet", ".tmp", prefix=".part-") as temporary:
             pq.write_table(table, temporary)
-            os.replace(temporary, os.path.join(self.points_dir, f"{record['key']}.parquet"))
-        finally:
-            if os.path.exists(temporary):
-                os.remove(temporary)
 
     def table(self, keys=None) -> pa.Table:
         """Every stored record (or those whose key is in ``keys``) as one table, one row per
@@ -197,11 +194,9 @@ class PointStore:
 
     def write_manifest(self, manifest: dict) -> None:
         """Write ``DIR/sweep.json`` (what the atlas and the report read) atomically."""
-        os.makedirs(self.directory, exist_ok=True)
-        fd, temporary = tempfile.mkstemp(dir=self.directory, prefix=".sweep-", suffix=".tmp")
-        with os.fdopen(fd, "w") as f:
-            json.dump(manifest, f, indent=1, sort_keys=True)
-        os.replace(temporary, os.path.join(self.directory, MANIFEST))
+        with atomic_file(Path(self.directory) / MANIFEST, ".tmp", prefix=".sweep-") as temporary:
+            with open(temporary, "w", encoding="utf-8") as f:
+                json.dump(manifest, f, indent=1, sort_keys=True)
 
     def manifest(self) -> dict | None:
         """``DIR/sweep.json``, or ``None`` if there is none; a ``ValueError`` if it is not a
