@@ -20,7 +20,6 @@ import logging
 import os
 import socket
 import struct
-import sys
 import time
 from dataclasses import dataclass
 
@@ -393,40 +392,23 @@ def _submit_all(spec, todo, variant, workers, scheduler, client, finished, wait_
 
 
 def progress_printer(total: int, stream=None):
-    """A context manager yielding a ``progress`` callable for :func:`run_sweep`: a rich bar
-    (done / failed / remaining / rate) when ``stream`` (default stderr) is a terminal,
-    otherwise one line per point. ``total``: the spec's points, stored ones included; a
-    point is numbered ``total - remaining`` (a resumed sweep goes on from the stored count)."""
+    """A context manager yielding a ``progress`` callable for :func:`run_sweep`: the package's
+    progress (:func:`phongvsphys.progress.progress`: a bar when ``stream``, default stderr, is
+    a terminal, otherwise one line per point) with each point's state, the failed and
+    remaining counts and the rate. ``total``: the spec's points, stored ones included; a point
+    is numbered ``total - remaining`` (a resumed sweep goes on from the stored count)."""
     import contextlib
 
-    stream = sys.stderr if stream is None else stream
+    from ..progress import progress
 
     @contextlib.contextmanager
     def manager():
-        def label(record):
-            state = "ok" if record["status"] == "ok" else f"FAILED ({record['error']})"
-            return f"point {record['index']} {state}"
-
-        if stream.isatty():
-            from rich.console import Console
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-            with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
-                          TextColumn("failed {task.fields[failed]}, remaining {task.fields[remaining]}, "
-                                     "{task.fields[rate]}"), TimeElapsedColumn(),
-                          console=Console(file=stream), transient=True) as bar:
-                task = bar.add_task("sweep", total=total, failed=0, remaining=total, rate="")
-
-                def step(record, done, failed, remaining, rate):
-                    bar.update(task, completed=total - remaining, failed=failed, remaining=remaining,
-                               rate=f"{rate:.2f} points/s" if rate else "")
-                yield step
-            return
-
-        def line(record, done, failed, remaining, rate):
-            rate_text = f"{rate:.3f} points/s" if rate else "-"
-            print(f"sweep {total - remaining}/{total}: {label(record)} (failed {failed}, remaining {remaining}, "
-                  f"{rate_text})", file=stream, flush=True)
-        yield line
+        with progress(total, "sweep", stream=stream, elapsed=False) as step:
+            def update(record, done, failed, remaining, rate):
+                state = "ok" if record["status"] == "ok" else f"FAILED ({record['error']})"
+                rate_text = f"{rate:.3f} points/s" if rate else "-"
+                step(f"point {record['index']} {state} (failed {failed}, remaining {remaining}, {rate_text})",
+                     completed=total - remaining)
+            yield update
 
     return manager()
