@@ -27,8 +27,6 @@ from __future__ import annotations
 
 import math
 import os
-import re
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
 from .errors import UserError, not_a_file
@@ -183,28 +181,45 @@ def _looks_like_path(text: str) -> bool:
     return path.lower().endswith(".xml") or os.path.isfile(path)
 
 
-def _bsdf_elements(root: ET.Element) -> list[ET.Element]:
-    """Outermost ``<bsdf>`` elements in document order (a nested bsdf belongs to its parent)."""
-    found: list[ET.Element] = []
+def _parsed(spec: str, path: str):
+    """The Mitsuba parser's state of the file at ``path`` (its ``<default>`` values and
+    ``$name`` references resolved by the parser itself), references resolved, and the
+    indices of its outermost BSDF nodes in document order (a nested BSDF belongs to its
+    parent). Parsed for the active variant (``scalar_rgb`` when none is set: parsing
+    instantiates nothing)."""
+    import mitsuba as mi
+    import mitsuba.parser as parser
 
-    def walk(node):
-        for child in node:
-            if child.tag == "bsdf":
-                found.append(child)
-            else:
-                walk(child)
-
-    if root.tag == "bsdf":
-        return [root]
-    walk(root)
-    return found
+    config = parser.ParserConfig(mi.variant() or "scalar_rgb")
+    try:
+        state = parser.parse_file(config, path)
+        parser.transform_all(config, state)
+    except (RuntimeError, UnicodeDecodeError) as exc:
+        raise UserError(f"BSDF spec {spec!r}: not a Mitsuba XML file Mitsuba can read ({_first_line(exc)})") from None
+    bsdfs = [i for i, node in enumerate(state.nodes) if node.type == mi.ObjectType.BSDF]
+    nested = {child for i in bsdfs for child in _child_nodes(state, i)}
+    return config, state, [i for i in bsdfs if i not in nested]
 
 
-def _substitute_defaults(xml_text: str, defaults: dict[str, str]) -> str:
-    """Replace ``$name`` references by the scene's ``<default>`` values."""
-    def repl(m):
-        return defaults.get(m.group(1), m.group(0))
-    return re.sub(r"\$([A-Za-z_][A-Za-z0-9_]*)", repl, xml_text)
+def _child_nodes(state, index) -> list[int]:
+    """Indices of the nodes that node ``index`` refers to (its nested plugins)."""
+    import mitsuba as mi
+
+    props = state.nodes[index].props
+    return [props[key].index() for key in props.keys() if isinstance(props[key], mi.Properties.ResolvedReference)]
+
+
+def _chosen(spec: str, state, outermost: list[int], wanted: str) -> int:
+    """The node of the BSDF ``wanted`` (an id; empty: the first BSDF), or a UserError."""
+    if not outermost:
+        raise UserError(f"BSDF spec {spec!r}: the file has no <bsdf> element")
+    if not wanted:
+        return outermost[0]
+    ids = [state.nodes[i].props.id() for i in outermost]
+    if wanted not in ids:
+        raise UserError(f"BSDF spec {spec!r}: no <bsdf id={wanted!r}> in the file "
+                        f"(ids: {', '.join(i for i in ids if i) or 'none'})")
+    return outermost[ids.index(wanted)]
 
 
 def parse_xml(spec: str) -> BSDFSpec:
@@ -212,25 +227,12 @@ def parse_xml(spec: str) -> BSDFSpec:
     path, _, wanted = spec.partition("#")
     if not_a_file(path):
         raise UserError(f"BSDF spec {spec!r}: {not_a_file(path)}")
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as exc:
-        raise UserError(f"BSDF spec {spec!r}: not valid XML ({exc})") from None
-    elements = _bsdf_elements(root)
-    if not elements:
-        raise UserError(f"BSDF spec {spec!r}: the file has no <bsdf> element")
-    if wanted:
-        ids = [e.get("id") for e in elements]
-        if wanted not in ids:
-            raise UserError(f"BSDF spec {spec!r}: no <bsdf id={wanted!r}> in the file "
-                            f"(ids: {', '.join(i for i in ids if i) or 'none'})")
-        element = elements[ids.index(wanted)]
-    else:
-        element = elements[0]
-    bsdf_id = element.get("id") or ""
-    label = f"{os.path.splitext(os.path.basename(path))[0]}#{bsdf_id or element.get('type')}"
+    _, state, outermost = _parsed(spec, path)
+    props = state.nodes[_chosen(spec, state, outermost, wanted)].props
+    bsdf_id = props.id() or ""
+    label = f"{os.path.splitext(os.path.basename(path))[0]}#{bsdf_id or props.plugin_name()}"
     return BSDFSpec(text=spec, label=label, xml_path=path, xml_id=wanted or bsdf_id or None,
-                    params={"type": element.get("type", "?")})
+                    params={"type": props.plugin_name()})
 
 
 def parse_bsdf_spec(spec: str) -> BSDFSpec:
@@ -262,17 +264,12 @@ def load_bsdf(spec: BSDFSpec | str):
     try:
         if spec.plugin_dict is not None:
             return mi.load_dict(spec.plugin_dict)
-        from .scene_io import declared_defaults
+        import mitsuba.parser as parser
 
-        root = ET.parse(spec.xml_path).getroot()
-        defaults = declared_defaults(spec.xml_path)
-        elements = _bsdf_elements(root)
-        element = elements[0]
-        if spec.xml_id:
-            element = next(e for e in elements if e.get("id") == spec.xml_id)
-        element = ET.fromstring(ET.tostring(element))
-        element.set("version", root.get("version", "3.0.0"))
-        return mi.load_string(_substitute_defaults(ET.tostring(element, encoding="unicode"), defaults))
+        config, state, outermost = _parsed(spec.text, spec.xml_path)
+        # The chosen BSDF becomes the root: instantiate() builds the root (and what it needs).
+        state.nodes[0] = state.nodes[_chosen(spec.text, state, outermost, spec.xml_id or "")]
+        return parser.instantiate(config, state)
     except UserError:
         raise
     except Exception as exc:  # Mitsuba's own error: keep its last line, which names the problem

@@ -242,3 +242,27 @@ def test_xml_without_the_requested_bsdf_id_is_a_user_error(tmp_path):
     empty.write_text('<scene version="3.0.0"/>')
     with pytest.raises(UserError, match="no <bsdf> element"):
         bsdf_spec.parse_bsdf_spec(str(empty))
+
+
+def test_an_xml_bsdf_is_read_by_mitsubas_parser_defaults_and_nesting_included(tmp_path):
+    """``$name`` references take the file's ``<default>`` values (or those Mitsuba's parser
+    gives), a BSDF nested in another is not one of the file's BSDFs, and the chosen BSDF loads
+    alone: the reflectance Mitsuba evaluates is the default's value."""
+    import drjit as dr
+    import mitsuba as mi
+
+    xml = tmp_path / "s.xml"
+    xml.write_text('<scene version="3.0.0"><default name="grey" value="0.25"/>'
+                   '<shape type="sphere"><bsdf type="twosided" id="outer">'
+                   '<bsdf type="diffuse" id="inner"><rgb name="reflectance" value="$grey"/></bsdf></bsdf></shape>'
+                   '<bsdf type="diffuse" id="second"><rgb name="reflectance" value="0.5"/></bsdf></scene>')
+    first = bsdf_spec.parse_bsdf_spec(str(xml))
+    assert (first.xml_id, first.label, first.params) == ("outer", "s#outer", {"type": "twosided"})
+    with pytest.raises(UserError, match="no <bsdf id='inner'>.*ids: outer, second"):
+        bsdf_spec.parse_bsdf_spec(f"{xml}#inner")
+    si = dr.zeros(mi.SurfaceInteraction3f)
+    si.wi = mi.Vector3f(0, 0, 1)
+    value = bsdf_spec.load_bsdf(first).eval(mi.BSDFContext(), si, mi.Vector3f(0, 0, 1))
+    assert np.asarray(value).ravel()[0] == pytest.approx(0.25 / np.pi, rel=1e-5)
+    second = bsdf_spec.load_bsdf(f"{xml}#second").eval(mi.BSDFContext(), si, mi.Vector3f(0, 0, 1))
+    assert np.asarray(second).ravel()[0] == pytest.approx(0.5 / np.pi, rel=1e-5)
