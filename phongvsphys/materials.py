@@ -81,20 +81,22 @@ class PhongEquivalent:
         ``mi.load_file`` accepts (a root element must carry one), without it the element is
         for pasting into a scene.
         """
-        from xml.sax.saxutils import quoteattr
+        import xml.etree.ElementTree as ET
 
-        rgb = lambda v: ", ".join(f"{x:.6g}" for x in v)  # noqa: E731
-        attributes = f" id={quoteattr(bsdf_id)}" if bsdf_id else ""
-        attributes += f' version="{version}"' if version else ""
-        flag = lambda b: "true" if b else "false"  # noqa: E731
-        lines = [f'<bsdf type="phong"{attributes}>',
-                 f'    <string name="lobe" value="{self.lobe}"/>',
-                 f'    <float name="exponent" value="{self.exponent:.6g}"/>',
-                 f'    <rgb name="diffuse_reflectance" value="{rgb(self.diffuse)}"/>',
-                 f'    <rgb name="specular_reflectance" value="{rgb(self.specular)}"/>',
-                 f'    <boolean name="normalized" value="{flag(self.normalized)}"/>']
+        def number(x) -> str:
+            return f"{float(x):.6g}"
+
+        attributes = {"type": "phong", **({"id": bsdf_id} if bsdf_id else {}), **({"version": version} if version else {})}
+        element = ET.Element("bsdf", attributes)
+        children = [("string", "lobe", self.lobe.name), ("float", "exponent", number(self.exponent)),
+                    ("rgb", "diffuse_reflectance", ", ".join(map(number, self.diffuse))),
+                    ("rgb", "specular_reflectance", ", ".join(map(number, self.specular))),
+                    ("boolean", "normalized", "true" if self.normalized else "false")]
+        for tag, name, value in children:
+            ET.SubElement(element, tag, {"name": name, "value": value})
         if not self.conserves_energy and not self.ensure_energy_conservation:
-            lines.append("    <!-- k_d + k_s > 1 in some channel: keep the values as they are -->")
-        lines.append(f'    <boolean name="ensure_energy_conservation" value="{flag(self.ensure_energy_conservation)}"/>')
-        lines.append("</bsdf>")
-        return "\n".join(lines) + "\n"
+            element.append(ET.Comment(" k_d + k_s > 1 in some channel: keep the values as they are "))
+        ET.SubElement(element, "boolean", {"name": "ensure_energy_conservation",
+                                           "value": "true" if self.ensure_energy_conservation else "false"})
+        ET.indent(element, space="    ")
+        return ET.tostring(element, encoding="unicode", short_empty_elements=True).replace(" />", "/>") + "\n"

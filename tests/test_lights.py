@@ -146,3 +146,19 @@ def test_every_phong_material_type_holds_the_lobe_object_and_has_one_default_lob
     assert (lecture.ambient, lecture.diffuse, lecture.shininess, lecture.lobe) == ((0.5, 0.4, 0.3),) * 2 + (30.0, blinn)
     assert lecture.phong(ensure_energy_conservation=True) == phong
     assert held.equivalent() == PhongEquivalent(held.diffuse_rgb, held.specular_rgb, held.exponent)
+
+
+def test_a_phong_material_as_xml_is_read_back_by_mitsuba_as_written():
+    """``PhongEquivalent.to_xml``: Mitsuba's parser reads the element back (an id with XML's
+    special characters included) with the material's values, to the six digits written."""
+    import mitsuba as mi
+    from phongvsphys.materials import PhongEquivalent
+
+    phong = PhongEquivalent((0.9, 0.4, 0.3), (0.6, 0.2, 0.1), 31.25, "blinn", ensure_energy_conservation=False)
+    text = phong.to_xml('gold & "brass" <1>', version="3.0.0")
+    assert "keep the values as they are" in text  # k_d + k_s > 1, kept: said in a comment
+    bsdf = mi.load_string(text)
+    assert bsdf.id() == 'gold & "brass" <1>'
+    read = bsdf.phong_parameters().equivalent()
+    assert (read.lobe, read.exponent, read.normalized, read.ensure_energy_conservation) == ("blinn", 31.25, True, False)
+    assert read.diffuse == pytest.approx(phong.diffuse, rel=1e-6) and read.specular == pytest.approx(phong.specular, rel=1e-6)
