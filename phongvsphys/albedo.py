@@ -15,8 +15,8 @@ from .microfacet import ALPHA_RANGE, _check_distribution, dielectric_eta_from_f0
 from .versions import source_hash
 
 
-#: Monte Carlo samples per albedo measurement of the stand-in solver (standard error of
-#: the measured albedos below 0.1% of their value: the sample weights vary little).
+#: Monte Carlo samples per albedo measurement of the stand-in solver (the sample weights
+#: vary little, so the standard error is a small fraction of the albedo; tests bound it).
 SOLVER_SAMPLES = 16384
 
 
@@ -104,8 +104,8 @@ def _white(value: float = 1.0) -> dict:
 
 class _MeasuredAlbedos:
     """Measured albedos kept across runs (:func:`phongvsphys.backend.cache_dir`, ``albedo.json``):
-    each measurement loads a Mitsuba BSDF whose constructor tabulates it (~60 ms), and a
-    report needs about a hundred. Keyed by what the figure depends on: the quantity, its
+    each measurement loads a Mitsuba BSDF whose constructor tabulates it, and a report needs
+    many. Keyed by what the figure depends on: the quantity, its
     parameters, the Mitsuba version, the variant, the sample count and the source of the code
     that measures it (:func:`phongvsphys.versions.source_hash`). A damaged file counts
     as empty; a damaged entry (not ``count`` finite albedos in [0, 1], give or take the
@@ -186,7 +186,7 @@ def coated_albedo(f0: float, alpha: float, distribution: str = "beckmann") -> tu
     import mitsuba as mi
 
     def measure():
-        loaded = mi.load_dict(coat)  # once: roughplastic's constructor tabulates its coat (~60 ms)
+        loaded = mi.load_dict(coat)  # once: roughplastic's constructor tabulates its coat (costly)
         return _normal_albedo(coat, "Glossy", loaded), _normal_albedo(coat, "Diffuse", loaded)
 
     specular, diffuse = _MEASURED.get(f"coat|{coat['distribution']}|{alpha!r}|{f0!r}", measure, count=2)
@@ -197,8 +197,9 @@ def coated_albedo(f0: float, alpha: float, distribution: str = "beckmann") -> tu
 def conductor_albedo_at_normal(alpha: float, distribution: str = "beckmann") -> float:
     """Albedo at normal incidence of a ``roughconductor`` with Fresnel 1 (``material="none"``).
 
-    Less than 1 by the single-scattering shadowing loss of the microfacet model (about 2%
-    at alpha 0.2, more for rougher surfaces). Measured with Mitsuba's ``sample``; cached.
+    Less than 1 by the energy that the single-scattering microfacet model loses to masking
+    and shadowing, more for rougher surfaces (Heitz et al., "Multiple-scattering microfacet
+    BSDFs with the Smith model", SIGGRAPH 2016). Measured with Mitsuba's ``sample``; cached.
     """
     alpha = float(np.clip(alpha, *ALPHA_RANGE))
     return _normal_albedo({"type": "roughconductor", "distribution": distribution, "alpha": alpha}, "Glossy")

@@ -81,7 +81,7 @@ class StandIn:
     (``roughplastic``) or "blend" (``blendbsdf`` of ``diffuse`` and ``roughconductor``).
     ``albedo_residual``: stand-in minus Phong albedo at normal incidence, RGB, for the keys
     "diffuse", "specular" and "total" (zero where the stand-in keeps the albedo; the solver's
-    own measurements, so accurate to their ~0.1% MC error). ``note``: one sentence on the
+    own measurements, so accurate to their Monte Carlo error). ``note``: one sentence on the
     choice, for the report.
     """
 

@@ -84,9 +84,9 @@ def manifest(spec: Spec, points, quick: bool) -> dict:
 
 
 def default_workers() -> int:
-    """Local worker processes by default: one per core, each with one Dr.Jit thread. (The
-    budget's metrics, FLIP and CIEDE2000, run on one thread: measured on 2 cores at 32 x 32
-    px, 16 spp, two processes did 1.3 points/s and one with two threads 0.75 to 0.95.)"""
+    """Local worker processes by default: one per core, each with one Dr.Jit thread (the
+    budget's metrics, FLIP and CIEDE2000, run on one thread, so processes scale where
+    threads do not; ``phongvsphys bench`` measures it)."""
     return max(1, os.cpu_count() or 1)
 
 
