@@ -203,5 +203,3 @@ def convention(convention):
     raise ValueError(f"convention must be one of {CONVENTIONS} or a phongvsphys.evaluator.Factors, "
                      f"got {convention!r}")
 
-
-_convention = convention  # its former name

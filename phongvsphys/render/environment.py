@@ -10,7 +10,8 @@ import drjit as dr
 import mitsuba as mi
 
 from .. import model
-from .shading import _Incidence, _visible
+from ..lights import Incidence as _Incidence
+from .shading import _visible
 
 
 #: Samples of the N.V axis of the tabulated specular albedo (physical ambient term).

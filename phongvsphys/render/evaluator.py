@@ -16,7 +16,8 @@ import numpy as np
 from ..lights import LIGHT_TYPES, Material
 from .conventions import ChainConvention, convention as _convention
 from .factors import Factors, _Switches
-from .shading import _Context, _eye_points, _MaterialValues, _Surface, _to_array3, _unit_and_length
+from .. import model
+from .shading import _Context, _eye_points, _MaterialValues, _Surface, _to_array3
 
 __all__ = ["shade"]
 
@@ -135,10 +136,10 @@ def shade(position, normal, eye, material, lights, convention="lecture", visibil
     eye_points = _eye_points(eye, count)
 
     # Degenerate normals: black. Normalising by a guarded length keeps NaN out of every term.
-    unit_normal, normal_length = _unit_and_length(normal)
+    unit_normal, normal_length = model.unit_and_length(normal)
     valid = (normal_length > 0.0) & dr.isfinite(normal_length)
     unit_normal = dr.select(valid, unit_normal, 0.0)
-    view, _ = _unit_and_length(mi.Vector3f(eye_points - points))
+    view, _ = model.unit_and_length(mi.Vector3f(eye_points - points))
     if geometric_normal is not None:
         geometric_normal = _to_array3(geometric_normal, mi.Vector3f, "geometric_normal", count)
     surface = _Surface(points, unit_normal, view, count, geometric_normal)

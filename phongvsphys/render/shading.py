@@ -17,14 +17,11 @@ import mitsuba as mi
 import numpy as np
 
 from .. import model
-from ..lights import Incidence, Material, SurfaceLight
-from ..lights.values import opaque_colour, opaque_point, opaque_scalar, opaque_vector
+from ..lights import Material, SurfaceLight
+from ..lights.values import opaque_colour, opaque_point, opaque_scalar
 
-
-# The opaque helpers and the guarded normalisation, under the names the conventions use.
-_colour, _scalar, _vector, _point = opaque_colour, opaque_scalar, opaque_vector, opaque_point
-_unit_and_length = model.unit_and_length
-_Incidence = Incidence
+# The opaque helpers under the short names the conventions use.
+_colour, _scalar, _point = opaque_colour, opaque_scalar, opaque_point
 
 
 def _sum_colours(colours):
