@@ -92,3 +92,31 @@ MAX_MODULE_LINES = 450
 def test_no_module_is_over_the_size_of_one_concept():
     sizes = {name: len(path.read_text(encoding="utf-8").splitlines()) for name, path in _modules().items()}
     assert {name: n for name, n in sizes.items() if n > MAX_MODULE_LINES} == {}
+
+
+def _readme_layout_names() -> set[str]:
+    """The paths the README's layout table names, relative to ``phongvsphys/`` (a first cell
+    names its first entry ``phongvsphys/NAME`` and the others ``NAME`` beside it)."""
+    import re
+
+    text = (PACKAGE.parent / "README.md").read_text(encoding="utf-8")
+    section = text.split("## Layout", 1)[1]
+    table = next(block for block in section.split("\n\n") if block.startswith("| module"))
+    names = set()
+    for row in table.splitlines()[2:]:
+        first_cell = row.split("|")[1]
+        for name in re.findall(r"`([^`]+)`", first_cell):
+            names.add(name.removeprefix("phongvsphys/").rstrip("/"))
+    return names
+
+
+def test_the_readme_layout_table_names_every_module_and_nothing_else():
+    """Each top-level module and package of ``phongvsphys/`` is in the README's layout table,
+    but the package's ``__init__`` and the thin re-exporting modules the text below it names;
+    each name in the table exists."""
+    shims = {"evaluator.py", "hack.py", "mapping.py"}
+    tree = {p.name for p in PACKAGE.iterdir()
+            if (p.suffix == ".py" and p.name != "__init__.py") or (p.is_dir() and not p.name.startswith(("_", ".")))}
+    names = _readme_layout_names()
+    assert tree - shims - {n.split("/")[0] for n in names} == set()
+    assert {n for n in names if not (PACKAGE / n).exists()} == set()
