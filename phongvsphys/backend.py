@@ -28,7 +28,7 @@ from importlib import metadata
 from pathlib import Path
 
 from .errors import UserError
-from .output import atomic_file
+from .output import write_text_atomic
 
 #: Directories searched for libLLVM, besides drjit's own default lookup.
 LLVM_SEARCH_DIRS = (
@@ -199,8 +199,7 @@ def _store_cache(cache: dict) -> None:
     if path is None:
         return
     try:
-        with atomic_file(path) as tmp:  # a concurrent reader never sees half a file
-            Path(tmp).write_text(json.dumps(cache, indent=1))
+        write_text_atomic(path, json.dumps(cache, indent=1))  # a concurrent reader never sees half a file
     except (OSError, UserError):
         pass  # a read-only home only costs a re-probe next time
 
