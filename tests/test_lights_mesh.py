@@ -24,6 +24,11 @@ def test_area_centroid_and_side_of_a_mesh_are_those_computed_by_hand():
     quad = MeshAreaLight.from_arrays(QUAD, QUAD_FACES, 1.0)
     assert quad.area == pytest.approx(1.0) and quad.center == pytest.approx((0.0, 1.5, 0.0))
     assert quad.centre_normal == pytest.approx((0.0, -1.0, 0.0))
+    # A value type: equal (and equally hashed) by value, its arrays its own and read-only.
+    again = MeshAreaLight.from_arrays(QUAD.copy(), QUAD_FACES, 1.0)
+    assert again == quad and hash(again) == hash(quad) and again != MeshAreaLight.from_arrays(QUAD, QUAD_FACES, 2.0)
+    with pytest.raises(ValueError):
+        quad.triangles[0, 0, 0] = 5.0
 
 
 def test_a_closed_mesh_has_no_side_and_bad_meshes_are_named():
@@ -33,8 +38,10 @@ def test_a_closed_mesh_has_no_side_and_bad_meshes_are_named():
     assert tetra.closed and tetra.centre_normal == (0.0, 0.0, 0.0)
     with pytest.raises(ValueError, match="area must be > 0"):
         MeshAreaLight([[(0, 0, 0), (1, 0, 0), (2, 0, 0)]], 1.0)
-    with pytest.raises(ValueError, match=r"triangles\[0\] must be three 3-vectors"):
+    with pytest.raises(ValueError, match=r"triangles must be a sequence of triangles, three 3-vectors each, got shape \(1, 2, 3\)"):
         MeshAreaLight([[(0, 0, 0), (1, 0, 0)]], 1.0)
+    with pytest.raises(ValueError, match=r"triangles\[1\] must be finite"):
+        MeshAreaLight([[(0, 0, 0), (1, 0, 0), (0, 1, 0)], [(0, 0, 0), (1, 0, float("nan")), (0, 1, 0)]], 1.0)
     with pytest.raises(ValueError, match="faces must index the 4 vertices"):
         MeshAreaLight.from_arrays(QUAD, [[0, 1, 4]], 1.0)
     with pytest.raises(ValueError, match="radiance must be >= 0"):

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import drjit as dr
 import mitsuba as mi
@@ -21,29 +21,31 @@ import numpy as np
 from .. import model
 from .area import SurfaceLight
 from .base import Incidence
-from .values import colour, count, opaque_point, opaque_scalar, opaque_vector, store, triple
+from .values import colour, count, opaque_point, opaque_scalar, opaque_vector, store
 
 #: Below this fraction of the area, the mesh's net normal ``sum_f A_f n_f`` counts as zero:
 #: the mesh is closed (or nearly), and the lecture's point light at its centre has no side.
 CLOSED_FRACTION = 1e-6
 
 
-def _triangles(value, name: str) -> tuple:
-    """A tuple of triangles, each three 3-tuples of finite floats."""
+def _triangles(value, name: str) -> np.ndarray:
+    """An (F, 3, 3) read-only float64 array of triangles of finite corners."""
     try:
-        items = tuple(value)
-    except TypeError:
-        raise ValueError(f"{name} must be a sequence of triangles (three 3-vectors each), got {value!r}") from None
-    result = []
-    for index, triangle in enumerate(items):
-        corners = tuple(triangle) if hasattr(triangle, "__iter__") else ()
-        if len(corners) != 3:
-            raise ValueError(f"{name}[{index}] must be three 3-vectors, got {triangle!r}")
-        result.append(tuple(triple(c, f"{name}[{index}]", "a 3-vector") for c in corners))
-    return tuple(result)
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a sequence of triangles, three 3-vectors each, got {value!r}") from None
+    if array.ndim != 3 or array.shape[1:] != (3, 3):
+        raise ValueError(f"{name} must be a sequence of triangles, three 3-vectors each, got shape {array.shape}")
+    finite = np.isfinite(array).all(axis=(1, 2))
+    if not finite.all():
+        index = int(np.argmin(finite))
+        raise ValueError(f"{name}[{index}] must be finite, got {array[index].tolist()!r}")
+    array = np.array(array)  # a copy of its own, which nobody else can change
+    array.flags.writeable = False
+    return array
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class MeshAreaLight(SurfaceLight):
     """A one-sided Lambertian emitter of constant ``radiance`` on a triangle mesh.
 
@@ -54,18 +56,21 @@ class MeshAreaLight(SurfaceLight):
     ``samples``, how many quadrature points :meth:`sample_points` places on it (>= 1);
     ``ambient``, ``specular``: as for :class:`~phongvsphys.lights.DirectionalLight`. The
     mesh must have a positive area; degenerate triangles are never sampled.
+
+    ``triangles`` and ``normals`` are stored as read-only (F, 3, 3) NumPy arrays (a mesh may
+    have many triangles); equality and hashing compare their values.
     """
 
-    triangles: tuple
+    triangles: np.ndarray = field(repr=False)
     radiance: tuple
-    normals: tuple | None = None
+    normals: np.ndarray | None = field(default=None, repr=False)
     samples: int = 64
     ambient: tuple = 0.0
     specular: tuple | None = None
 
     def __post_init__(self):
         store(self, "triangles", _triangles(self.triangles, "triangles"))
-        if not self.triangles:
+        if not len(self.triangles):
             raise ValueError("triangles must hold at least one triangle, got none")
         if self.normals is not None:
             store(self, "normals", _triangles(self.normals, "normals"))
@@ -91,19 +96,34 @@ class MeshAreaLight(SurfaceLight):
                              f"{faces.min()}..{faces.max()}")
         corner_normals = None
         if normals is not None:
-            corner_normals = np.asarray(normals, dtype=np.float64).reshape(-1, 3)[faces].tolist()
-        return cls(positions[faces].tolist(), radiance, normals=corner_normals, samples=samples,
+            corner_normals = np.asarray(normals, dtype=np.float64).reshape(-1, 3)[faces]
+        return cls(positions[faces], radiance, normals=corner_normals, samples=samples,
                    ambient=ambient, specular=specular)
+
+    def _key(self) -> tuple:
+        normals = None if self.normals is None else self.normals.tobytes()
+        return (self.triangles.shape, self.triangles.tobytes(), normals, self.radiance, self.samples, self.ambient,
+                self.specular)
+
+    def __eq__(self, other):
+        return type(other) is type(self) and self._key() == other._key()
+
+    def __hash__(self):
+        return hash(self._key())
+
+    def __repr__(self):
+        return (f"MeshAreaLight({len(self.triangles)} triangles, area={self.area!r}, radiance={self.radiance!r}, "
+                f"normals={'per corner' if self.normals is not None else 'of the faces'}, samples={self.samples!r})")
 
     @functools.cached_property
     def _geometry(self):
         """NumPy views: corners (F, 3, 3), face areas (F,), unit face normals (F, 3) oriented
         as the corner normals where given, and corner normals (F, 3, 3) or ``None``."""
-        corners = np.asarray(self.triangles, dtype=np.float64)
+        corners = self.triangles
         doubled = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
         length = np.linalg.norm(doubled, axis=1)
         face_normals = doubled / np.maximum(length, 1e-300)[:, None]
-        corner_normals = None if self.normals is None else np.asarray(self.normals, dtype=np.float64)
+        corner_normals = self.normals
         if corner_normals is not None:  # the emitting side follows the vertex normals
             side = np.sign(np.einsum("fj,fj->f", face_normals, corner_normals.sum(axis=1)))
             face_normals = face_normals * np.where(side == 0.0, 1.0, side)[:, None]
