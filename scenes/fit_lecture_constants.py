@@ -23,8 +23,8 @@ non-negative linear least-squares problem (scipy's ``nnls``), at evenly spaced d
 ``(cos a)^e`` inside the cutoff cone (glLight, OpenGL 1.x fixed-function spec, sec. 2.14.1) against
 Mitsuba's ``spot`` (1 inside ``beam_width``, linear in angle to 0 at ``cutoff_angle``), with the
 same cutoff: ``e`` minimises the mean squared difference over directions evenly spaced in
-solid angle inside the cone (evenly spaced in ``cos a``), within OpenGL's range 0..128 (scipy's
-bounded scalar minimiser). Both falloffs and the fit are :mod:`phongvsphys.model.falloffs`'s:
+solid angle inside the cone (evenly spaced in ``cos a``), within OpenGL's range 0..128
+(golden-section search). Both falloffs and the fit are :mod:`phongvsphys.model.falloffs`'s:
 the rule the lecture's renderer applies to every spot whose scene states no exponent.
 """
 

@@ -151,9 +151,13 @@ def test_spot_cutoff_and_mitsuba_falloff():
     e = spot.lecture_exponent
     cos_a = np.linspace(math.cos(math.radians(40.0)), 1.0, 401)
     ramp = np.clip((40.0 - np.degrees(np.arccos(cos_a))) / 10.0, 0.0, 1.0)
-    candidates = np.linspace(0.0, 128.0, 128001)[:, None]
-    losses = np.mean((cos_a[None, :] ** candidates - ramp[None, :]) ** 2, axis=1)
-    assert e == pytest.approx(float(candidates[np.argmin(losses), 0]), abs=2e-3)
+
+    def best(candidates):
+        losses = np.mean((cos_a[None, :] ** candidates[:, None] - ramp[None, :]) ** 2, axis=1)
+        return float(candidates[np.argmin(losses)])
+
+    coarse = best(np.linspace(0.0, 128.0, 1281))  # steps of 0.1, then 1e-4 around the best
+    assert e == pytest.approx(best(np.linspace(coarse - 0.1, coarse + 0.1, 2001)), abs=2e-3)
     value = shade(position, normal, (0, 0, 0), material, [spot])[:, 0]
     assert np.allclose(value, np.where(angles < 40, np.cos(np.radians(angles)) ** e, 0.0), atol=1e-5)
 

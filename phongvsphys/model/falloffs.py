@@ -92,8 +92,8 @@ class MitsubaSpotFalloff(SpotFalloff):
     def lecture_exponent(self, cutoff_deg: float) -> float:
         """The exponent ``e`` of the lecture's ``cos^e`` (with the same hard cutoff) closest to
         this falloff: ``e`` in OpenGL's range 0..128 minimising :meth:`mean_squared_difference`
-        (Brent's bounded minimiser, scipy's ``minimize_scalar``). 0 for a cutoff of 0 or 180
-        degrees (no cone, or not a spot). Parameter ``cutoff_deg``: the cone's half-angle."""
+        (by golden-section search, Kiefer 1953, to 1e-6). 0 for a cutoff of 0 or 180 degrees
+        (no cone, or not a spot). Parameter ``cutoff_deg``: the cone's half-angle."""
         return _fitted_exponent(float(cutoff_deg), self.beam_width_deg)
 
     def __repr__(self):
@@ -103,11 +103,26 @@ class MitsubaSpotFalloff(SpotFalloff):
 @functools.lru_cache(maxsize=256)
 def _fitted_exponent(cutoff_deg: float, beam_width_deg: float) -> float:
     """:meth:`MitsubaSpotFalloff.lecture_exponent`, computed once per (cutoff, beam width)."""
-    from scipy.optimize import minimize_scalar
-
     if not 0.0 < cutoff_deg <= 90.0:
         return 0.0
     falloff = MitsubaSpotFalloff(beam_width_deg)
-    result = minimize_scalar(lambda e: falloff.mean_squared_difference(cutoff_deg, e),
-                             bounds=OPENGL_EXPONENT_RANGE, method="bounded", options={"xatol": 1e-6})
-    return float(result.x)
+    return _golden_section(lambda e: falloff.mean_squared_difference(cutoff_deg, e), *OPENGL_EXPONENT_RANGE)
+
+
+def _golden_section(loss, low: float, high: float, tolerance: float = 1e-6) -> float:
+    """The minimiser of a unimodal ``loss`` on [``low``, ``high``] to ``tolerance``: golden-section
+    search (Kiefer, "Sequential minimax search for a maximum", 1953), one evaluation a step."""
+    ratio = (math.sqrt(5.0) - 1.0) / 2.0
+    a, b = low, high
+    c, d = b - ratio * (b - a), a + ratio * (b - a)
+    loss_c, loss_d = loss(c), loss(d)
+    while b - a > tolerance:
+        if loss_c <= loss_d:
+            b, d, loss_d = d, c, loss_c
+            c = b - ratio * (b - a)
+            loss_c = loss(c)
+        else:
+            a, c, loss_c = c, d, loss_d
+            d = a + ratio * (b - a)
+            loss_d = loss(d)
+    return 0.5 * (a + b)
