@@ -98,9 +98,9 @@ def _rectangle():
 @pytest.mark.slow
 def test_a_mesh_light_of_one_quad_renders_as_the_rectangle_light_of_that_quad(tmp_path):
     """The OBJ quad's emitter becomes a MeshAreaLight; the lecture (a point light at the
-    centre) gives the rectangle's image exactly, the physical convention (sampled points, other
-    ones than the rectangle's) the same image within Monte Carlo noise: their difference is
-    well below that between two seeds of the rectangle."""
+    centre) gives the rectangle's image exactly; the physical convention samples other points
+    (two triangles by area) than the rectangle's, so the images differ by quadrature noise
+    only: the difference shrinks as the light samples grow (a bias would stay), to under 1%."""
     import mitsuba as mi
     from phongvsphys.render.lecture import render_hack
     from phongvsphys.render.scene_inputs import lights_from_scene
@@ -111,18 +111,19 @@ def test_a_mesh_light_of_one_quad_renders_as_the_rectangle_light_of_that_quad(tm
     (rectangle,) = lights_from_scene(mi.load_dict(_scene(_rectangle())), 16)
     assert isinstance(rectangle, AreaLight) and light.area == pytest.approx(rectangle.area, rel=1e-6)
 
-    def render(emitter, convention, seed):
-        return render_hack(mi.load_dict(_scene(emitter)), convention=convention, shadows=True, spp=4, seed=seed,
-                           area_samples=64)
+    def render(emitter, convention, samples):
+        return render_hack(mi.load_dict(_scene(emitter)), convention=convention, shadows=True, spp=4, seed=1,
+                           area_samples=samples)
 
-    lecture = render(mesh, "lecture", 1)
+    lecture = render(mesh, "lecture", 16)
     assert lecture.mean() > 0.1
-    assert np.allclose(lecture, render(_rectangle(), "lecture", 1), rtol=1e-5, atol=1e-6)
-    physical, reference, other_seed = render(mesh, "physical", 1), render(_rectangle(), "physical", 1), \
-        render(_rectangle(), "physical", 2)
-    difference = np.abs(physical - reference).sum() / reference.sum()
-    noise = np.abs(other_seed - reference).sum() / reference.sum()
-    assert difference < 0.25 * noise, (difference, noise)
+    assert np.allclose(lecture, render(_rectangle(), "lecture", 16), rtol=1e-5, atol=1e-6)
+    differences = []
+    for samples in (16, 256):
+        reference = render(_rectangle(), "physical", samples)
+        differences.append(float(np.abs(render(mesh, "physical", samples) - reference).sum() / reference.sum()))
+    print(f"\nmesh quad vs rectangle, physical, relative L1 at 16 and 256 light samples: {differences}")
+    assert differences[1] < 0.01 and differences[1] < 0.5 * differences[0], differences
 
 
 @pytest.mark.slow
@@ -138,5 +139,7 @@ def test_the_budget_validates_a_scene_lit_by_an_emissive_mesh(tmp_path, kind):
              if kind == "cube" else {"type": "obj", "filename": _quad_obj(tmp_path), "emitter": emitter})
     result = phongvsphys.budget(_scene(light, size=24, spp=16), spp=16)
     v = result.validation
+    print(f"\n{kind}: flip {v.figures['flip']:.3f} (floor {v.floor['flip']:.3f}), "
+          f"rel {v.figures['relative_error']:.3f} (floor {v.floor['relative_error']:.3f}), ratios {v.ratios}")
     assert result.masks.objects.any()
     assert v.passed, (v.figures, v.floor, v.ratios)
