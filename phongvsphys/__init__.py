@@ -19,8 +19,8 @@ from .versions import PACKAGE_VERSION as __version__  # noqa: E402
 
 __all__ = ["set_variant", "default_variant", "llvm_status", "__version__", "shade", "render_hack", "budget",
            "render_step", "Budget", "Factors", "Material", "AmbientLight", "DirectionalLight", "PointLight",
-           "SpotLight", "AreaLight"]
-_LIGHT_NAMES = ("Material", "AmbientLight", "DirectionalLight", "PointLight", "SpotLight", "AreaLight")
+           "SpotLight", "AreaLight", "MeshAreaLight"]
+_LIGHT_NAMES = ("Material", "AmbientLight", "DirectionalLight", "PointLight", "SpotLight", "AreaLight", "MeshAreaLight")
 
 
 def __getattr__(name):

@@ -108,6 +108,8 @@ def test_a_mesh_light_of_one_quad_renders_as_the_rectangle_light_of_that_quad(tm
     mesh = {"type": "obj", "filename": _quad_obj(tmp_path), "emitter": {"type": "area", "radiance": 5.0}}
     (light,) = lights_from_scene(mi.load_dict(_scene(mesh)), 16)
     assert isinstance(light, MeshAreaLight) and light.centre_normal == pytest.approx((0, -1, 0), abs=1e-6)
+    flipped = {**mesh, "flip_normals": True}
+    assert lights_from_scene(mi.load_dict(_scene(flipped)), 16)[0].centre_normal == pytest.approx((0, 1, 0), abs=1e-6)
     (rectangle,) = lights_from_scene(mi.load_dict(_scene(_rectangle())), 16)
     assert isinstance(rectangle, AreaLight) and light.area == pytest.approx(rectangle.area, rel=1e-6)
 
