@@ -13,10 +13,11 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from ..lights import LIGHT_TYPES, AmbientLight, AreaLight, Material
+from ..lights import LIGHT_TYPES, Material
 from .conventions import ChainConvention, convention as _convention
 from .factors import Factors, _Switches
-from .shading import _Context, _eye_points, _MaterialValues, _Surface, _to_array3, _unit_and_length
+from .. import model
+from .shading import _Context, _eye_points, _MaterialValues, _Surface, _to_array3
 
 __all__ = ["shade"]
 
@@ -135,10 +136,10 @@ def shade(position, normal, eye, material, lights, convention="lecture", visibil
     eye_points = _eye_points(eye, count)
 
     # Degenerate normals: black. Normalising by a guarded length keeps NaN out of every term.
-    unit_normal, normal_length = _unit_and_length(normal)
+    unit_normal, normal_length = model.unit_and_length(normal)
     valid = (normal_length > 0.0) & dr.isfinite(normal_length)
     unit_normal = dr.select(valid, unit_normal, 0.0)
-    view, _ = _unit_and_length(mi.Vector3f(eye_points - points))
+    view, _ = model.unit_and_length(mi.Vector3f(eye_points - points))
     if geometric_normal is not None:
         geometric_normal = _to_array3(geometric_normal, mi.Vector3f, "geometric_normal", count)
     surface = _Surface(points, unit_normal, view, count, geometric_normal)
@@ -148,14 +149,9 @@ def shade(position, normal, eye, material, lights, convention="lecture", visibil
         raise ValueError("lanes (one combination of factors per point) need a Factors convention")
     context = _Context(_Switches(factors, lanes), visibility, seed, int(env_samples), environment)
 
-    result = conv.ambient(mat, surface, [light for light in lights if isinstance(light, AmbientLight)], context)
-    for light in lights:  # a loop over lights, not over points
-        if isinstance(light, AmbientLight):
-            continue
-        if isinstance(light, AreaLight):
-            result = result + conv.area_light(mat, light, surface, context)
-        else:
-            result = result + conv.point_light(mat, light, surface, context)
+    result = conv.ambient(mat, surface, [light for light in lights if light.is_ambient], context)
+    for light in lights:  # a loop over lights, not over points; each light picks its term of the convention
+        result = result + light.reflected(conv, mat, surface, context)
     result = dr.select(valid, conv.finish(result), 0.0)
     if numpy_in:
         return np.ascontiguousarray(np.asarray(result, dtype=np.float32).T)

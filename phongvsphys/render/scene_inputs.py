@@ -19,7 +19,8 @@
   an ``area`` emitter on a ``rectangle`` or ``disk`` shape ->
   :class:`~phongvsphys.lights.AreaLight` (centre and half axes from the shape's ``to_world``,
   emitting on the side of the shape's normal, which honours ``flip_normals``; a textured
-  radiance by its mean). Anything else is a ``ValueError`` naming the emitter. Mitsuba's
+  radiance by its mean), on a triangle mesh (``ply``, ``obj``, ``cube``, ...) ->
+  :class:`~phongvsphys.lights.MeshAreaLight` (its world-space triangles and vertex normals). Anything else is a ``ValueError`` naming the emitter. Mitsuba's
   lights have no attenuation constants: the lecture's come from the scene (``f_att``,
   :func:`phongvsphys.scene_io.lecture_constants`), else ``(1, 0, 0)``.
 """
@@ -104,11 +105,13 @@ def _area_light(emitter, area_samples: int):
 
     shape = emitter.get_shape()
     owner = f"area emitter '{_name(emitter)}' on shape '{_name(shape)}'"
-    if shape.class_name() not in AREA_SHAPE_CLASSES:
+    if shape.class_name() not in AREA_SHAPE_CLASSES and not shape.is_mesh():
         raise ValueError(f"{owner}: area lights are supported on {', '.join(AREA_SHAPE_CLASSES.values())} "
-                         f"shapes only, not {shape.class_name()}")
+                         f"and triangle-mesh shapes (ply, obj, cube, ...) only, not {shape.class_name()}")
     params = mi.traverse(emitter)
     radiance = _rgb(params["radiance.value"]) if "radiance.value" in params else _mean_area_radiance(emitter)
+    if shape.class_name() not in AREA_SHAPE_CLASSES:
+        return _mesh_light(shape, radiance, area_samples, owner)
     m = _matrix(mi.traverse(shape)["to_world"])
     # Both shapes are [-1,1]^2 / the unit disk at z = 0 in local space: the images of the
     # local x and y axes are the half axes, the image of the origin is the centre.
@@ -132,13 +135,40 @@ def _area_light(emitter, area_samples: int):
         raise ValueError(f"{owner}: {exc}") from None
 
 
+def _mesh_light(shape, radiance, area_samples: int, owner: str):
+    """The :class:`~phongvsphys.lights.MeshAreaLight` of an area emitter on a triangle mesh.
+
+    Mitsuba stores a mesh's vertices in world space. Its emitting side is that of the vertex
+    normals where it has them and of the winding where not, both reversed by ``flip_normals``
+    (``Shape::has_flipped_normals``).
+    """
+    import mitsuba as mi
+
+    from ..lights import MeshAreaLight
+
+    params = mi.traverse(shape)
+    positions = np.asarray(params["vertex_positions"], dtype=np.float64).reshape(-1, 3)
+    faces = np.asarray(params["faces"], dtype=np.int64).reshape(-1, 3)
+    normals = np.asarray(params["vertex_normals"], dtype=np.float64).reshape(-1, 3) if "vertex_normals" in params else None
+    if normals is not None and normals.shape != positions.shape:
+        normals = None  # a mesh without vertex normals: the face normals
+    if shape.has_flipped_normals():
+        faces = faces[:, ::-1]
+        normals = None if normals is None else -normals
+    try:
+        return MeshAreaLight.from_arrays(positions, faces, radiance, normals=normals, samples=area_samples)
+    except ValueError as exc:
+        raise ValueError(f"{owner}: {exc}") from None
+
+
 def lights_from_scene(scene, area_samples: int = 256, attenuation=None, spot_exponent=None) -> list:
     """The scene's emitters as :mod:`phongvsphys.lights` values (see the module docstring).
 
     Parameter ``scene``: a loaded ``mi.Scene``. Parameter ``area_samples``: the number of
     quadrature points of each area light (``AreaLight.samples``). Raises ``ValueError``
-    naming any emitter that is not ``point``, ``spot``, ``directional``, ``constant``, or
-    ``area`` on a ``rectangle`` / ``disk`` shape, or whose colour is a texture.
+    naming any emitter that is not ``point``, ``spot``, ``directional``, ``constant``, an
+    environment, or ``area`` on a ``rectangle`` / ``disk`` / triangle-mesh shape, or whose
+    colour is a texture.
     ``attenuation`` (c1, c2, c3) and ``spot_exponent``: the lecture's constants for the
     scene's point and spot lights (Mitsuba's lights have neither; default: none, and
     :attr:`~phongvsphys.lights.SpotLight.lecture_exponent`'s fit).
@@ -156,7 +186,7 @@ def lights_from_scene(scene, area_samples: int = 256, attenuation=None, spot_exp
         if kind is None:
             raise ValueError(f"emitter '{_name(emitter)}' of class {emitter.class_name()} is not supported by "
                              f"render_hack; supported: {', '.join(SUPPORTED_EMITTERS)} "
-                             f"(area on {'/'.join(AREA_SHAPE_CLASSES.values())} shapes)")
+                             f"(area on {'/'.join(AREA_SHAPE_CLASSES.values())} and triangle-mesh shapes)")
         params = mi.traverse(emitter)
         if kind == "point":
             position = np.asarray(params["position"], dtype=np.float64).reshape(3, -1)[:, 0]
@@ -208,9 +238,7 @@ def material_from_bsdf(bsdf, shape_name: str = ""):
 
     if not hasattr(bsdf, "phong_parameters"):
         equivalent = phong_equivalent(bsdf, shape_name=shape_name)
-        return (Material(ambient=equivalent.diffuse, diffuse=tuple(equivalent.diffuse),
-                         specular=tuple(equivalent.specular), shininess=equivalent.exponent, lobe=equivalent.lobe),
-                True, {})
+        return Material.from_phong(equivalent), True, {}
     held = bsdf.phong_parameters()
     where = f"phong BSDF '{bsdf.id() or plugin_name(bsdf)}' on shape '{shape_name}'"
     if held.specular_rgb is None or held.exponent is None:
@@ -230,9 +258,8 @@ def material_from_bsdf(bsdf, shape_name: str = ""):
             ambient = diffuse
             if "diffuse" in textures:
                 textures["ambient"] = textures["diffuse"]
-    material = Material(ambient=tuple(ambient), diffuse=tuple(diffuse), specular=tuple(held.specular_rgb),
-                        shininess=float(held.exponent), lobe=held.lobe,
-                        energy_scale=min(float(held.energy_scale), 1.0))
+    material = Material.from_phong(held.equivalent(diffuse=diffuse), ambient=tuple(ambient),
+                                   energy_scale=min(float(held.energy_scale), 1.0))
     return material, bool(held.normalized), textures
 
 
