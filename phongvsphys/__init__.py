@@ -19,13 +19,13 @@ from .versions import PACKAGE_VERSION as __version__  # noqa: E402
 
 __all__ = ["set_variant", "default_variant", "llvm_status", "__version__", "shade", "render_hack", "budget",
            "render_step", "Budget", "Factors", "Material", "AmbientLight", "DirectionalLight", "PointLight",
-           "SpotLight", "AreaLight"]
+           "SpotLight", "AreaLight", "verify"]
 _LIGHT_NAMES = ("Material", "AmbientLight", "DirectionalLight", "PointLight", "SpotLight", "AreaLight")
 
 
 def __getattr__(name):
     """Lazy exports: ``shade``, ``render_hack``, ``budget``, ``render_step``, ``Budget``,
-    ``Factors``, ``Material`` and the light types import drjit/mitsuba only when first used,
+    ``Factors``, ``Material``, the light types and ``verify`` import drjit/mitsuba only when first used,
     so that importing the package stays cheap and safe."""
     if name == "shade":
         from .render.evaluator import shade
@@ -39,6 +39,9 @@ def __getattr__(name):
     if name == "Factors":
         from .render.factors import Factors
         return Factors
+    if name == "verify":  # the bench (a callable package: phongvsphys.verify(bsdf, quick=True))
+        import importlib
+        return importlib.import_module(".verify", __name__)  # not "from . import": that calls this again
     if name in _LIGHT_NAMES:
         from . import lights
         return getattr(lights, name)

@@ -36,7 +36,8 @@ def load_subject(bsdf, label: str | None = None):
     if isinstance(bsdf, str):
         from .specs import parse_spec
         spec = parse_spec(bsdf)
-        return spec.load(), label or spec.label
+        from .specs import load_spec
+        return load_spec(spec), label or spec.label
     if isinstance(bsdf, dict):
         try:
             loaded = mi.load_dict(dict(bsdf))
@@ -77,7 +78,9 @@ def verify(bsdf, *, quick: bool = False, sizes: Sizes | None = None, label: str 
     subject = Subject(loaded, name, int(seed))
     started = time.perf_counter()
     results: dict[str, Check] = {}
-    for check in CHECKS:
+    # Checks that vary the parameters (and restore them) run last: a BSDF whose state an
+    # update changes (principled adds components) is first seen as it was loaded.
+    for check in sorted(CHECKS, key=lambda c: getattr(c, "varies_parameters", False)):
         if check.name not in wanted:
             continue
         if progress is not None:
@@ -91,6 +94,7 @@ def verify(bsdf, *, quick: bool = False, sizes: Sizes | None = None, label: str 
             result = Check(check.name, False, None, None, f"raised {type(exc).__name__}: {exception_line(exc)}")
         result.seconds = time.perf_counter() - t0
         results[check.name] = result
+    results = {c.name: results[c.name] for c in CHECKS if c.name in results}  # the order of CHECKS
     verification = Verification(name, results, time.perf_counter() - started)
     verification.analysis = _lobe(loaded, chosen)
     return verification

@@ -21,6 +21,8 @@ from .weights import incident_directions, relative_difference
 
 #: Relative difference allowed between eval and the sum of its components' evals (float32 sums).
 TOLERANCE = 1e-4
+#: Components sampled one by one (a BSDF may declare hundreds; the rest are covered by "all").
+MAX_COMPONENTS = 16
 _LOBES = int(mi.BSDFFlags.Reflection) | int(mi.BSDFFlags.Transmission)
 _REFLECTION, _TRANSMISSION = int(mi.BSDFFlags.Reflection), int(mi.BSDFFlags.Transmission)
 _DELTA = int(mi.BSDFFlags.Delta) | int(mi.BSDFFlags.Delta1D)
@@ -47,7 +49,7 @@ class ComponentsCheck:
         wi = incident_directions(n, subject.seed + 41)
         si = local_interaction(wi)
         cos_i = np.asarray(wi.z, dtype=np.float64)
-        for component in [None] + list(range(count)):
+        for component in [None] + list(range(min(count, MAX_COMPONENTS))):
             ctx = mi.BSDFContext()
             if component is not None:
                 ctx.component = component

@@ -114,13 +114,15 @@ def _float_parameters(bsdf) -> dict:
         params = mi.traverse(bsdf)
     except Exception:  # a Python BSDF without traverse(): no parameters to vary
         return None, {}
-    return params, {k: params[k] for k in params.keys() if dr.is_float_v(type(params[k]))}
+    # Copies: assigning to ``params[key]`` later may write into the object it returned.
+    return params, {k: type(params[k])(params[k]) for k in params.keys() if dr.is_float_v(type(params[k]))}
 
 
 class FiniteCheck:
     """Count NaN, Inf and negative outputs over :func:`query_sets`, sample corners and parameter extremes."""
 
     name = "finite"
+    varies_parameters = True  # sets parameters through mi.traverse, and restores them
 
     def run(self, subject: Subject, sizes: Sizes) -> Check:
         """Scan ``sizes.queries`` queries per set (a sixteenth of that per parameter extreme)."""

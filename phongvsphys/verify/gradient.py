@@ -53,6 +53,7 @@ class GradientCheck:
     """AD against central finite differences for every differentiable parameter; figure: worst relative difference."""
 
     name = "gradient"
+    varies_parameters = True  # sets parameters through mi.traverse, and restores them
 
     def run(self, subject: Subject, sizes: Sizes) -> Check:
         """Compare at ``sizes.gradient_queries`` queries; skip a BSDF without differentiable parameters."""
