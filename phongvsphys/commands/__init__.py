@@ -13,6 +13,7 @@ from . import doctor
 from . import upgrade
 from . import sweep
 from . import render
+from . import verify
 
 COMMAND_MODULES = (
     report,
@@ -24,4 +25,5 @@ COMMAND_MODULES = (
     upgrade,
     sweep,
     render,
+    verify,
 )

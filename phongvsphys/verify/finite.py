@@ -142,23 +142,13 @@ class FiniteCheck:
         total += n
         params, floats = _float_parameters(bsdf)
         small = max(n // 16, 256)
-        for key, original in floats.items():
-            top = float(np.max(np.asarray(original))) if dr.width(original) else 0.0
-            for extreme in (0.0, 1.0) + ((1000.0,) if top > 1.0 else ()):
-                label = f"{key} = {extreme:g}"
-                try:
-                    params[key] = original * 0.0 + dr.opaque(mi.Float, extreme)
-                    params.update()
-                except Exception:  # the BSDF refuses the value at load time: that is allowed
-                    continue
-                for name in ("random pairs over the sphere", "grazing wi"):
-                    a, b, flip = sets[name]
-                    found += _problems(f"{name}, {label}", scan(bsdf, a[:small], b[:small], flip, subject.seed + 22),
-                                       NON_NEGATIVE)
-                    where[f"{name}, {label}"] = (a, b)
-                    total += small
-            params[key] = original
-            params.update()
+        level = mi.logger().log_level()
+        mi.set_log_level(mi.LogLevel.Error)  # the extremes are deliberate: no warnings about them
+        try:
+            found += self._extremes(bsdf, params, floats, sets, small, subject.seed + 22, where)
+        finally:
+            mi.set_log_level(level)
+        total += small * sum(1 for name in where if " = " in name)
         bad = sum(f[3] for f in found)
         if not found:
             detail = (f"no NaN, Inf or negative value in {total} queries ({len(sets) + 1} query sets, "
@@ -173,3 +163,28 @@ class FiniteCheck:
                       data={"problems": [dict(zip(("queries", "quantity", "kind", "count"), f[:4])) for f in found]})
         check.seconds = time.perf_counter() - started
         return check
+
+    @staticmethod
+    def _extremes(bsdf, params, floats: dict, sets: dict, small: int, seed: int, where: dict) -> list:
+        """Scan two query sets with each float parameter at 0, 1 (and 1000 if it is above 1),
+        the others as loaded; every parameter is restored. Records each scan in ``where``."""
+        found = []
+        for key, original in floats.items():
+            top = float(np.max(np.asarray(original))) if dr.width(original) else 0.0
+            try:
+                for extreme in (0.0, 1.0) + ((1000.0,) if top > 1.0 else ()):
+                    label = f"{key} = {extreme:g}"
+                    try:
+                        params[key] = original * 0.0 + dr.opaque(mi.Float, extreme)
+                        params.update()
+                    except Exception:  # the BSDF refuses the value when it is set: that is allowed
+                        continue
+                    for name in ("random pairs over the sphere", "grazing wi"):
+                        a, b, flip = sets[name]
+                        found += _problems(f"{name}, {label}", scan(bsdf, a[:small], b[:small], flip,
+                                                                     seed), NON_NEGATIVE)
+                        where[f"{name}, {label}"] = (a, b)
+            finally:
+                params[key] = original
+                params.update()
+        return found
