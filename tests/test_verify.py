@@ -139,7 +139,7 @@ def test_a_correct_python_bsdf_passes_and_its_albedo_is_k():
     ("weight_without_cos", 0.3, "sample_weight", "weight vs eval()/pdf() differ"),
     ("non_reciprocal", 0.5, "reciprocity", "not reciprocal"),
     (None, 1.5, "energy", "energy gain: albedo 1.5"),
-    ("nan_at_grazing", 0.5, "finite", "eval is NaN on 'grazing wi'"),
+    ("nan_at_grazing", 0.5, "finite", "is NaN on 'grazing wi'"),
     ("wrong_gradient", 0.5, "gradient", "AD gradient wrong for k"),
 ])
 def test_each_bug_fails_its_own_check(bug, k, check, words):
@@ -169,13 +169,14 @@ def test_the_failures_say_where():
 @pytest.mark.slow
 def test_a_raising_bsdf_fails_without_stopping_the_bench():
     class Raising(lambert_class()):
-        def eval(self, ctx, si, wo, active=True):
-            raise RuntimeError("eval exploded")
+        def eval_pdf(self, ctx, si, wo, active=True):
+            raise RuntimeError("eval_pdf exploded")
 
     mi.register_bsdf("verify_test_raising", lambda props: Raising(props))
     result = verify({"type": "verify_test_raising"}, quick=True, checks=["sample_weight", "chi2"])
-    assert "raised" in result.checks["sample_weight"].detail and "eval exploded" in result.checks["sample_weight"].detail
-    assert result.checks["chi2"].passed  # sample() and pdf() do not call eval
+    detail = result.checks["sample_weight"].detail
+    assert not result.checks["sample_weight"].passed and "raised" in detail and "eval_pdf exploded" in detail
+    assert result.checks["chi2"].passed  # sample() and pdf() do not call eval_pdf
 
 
 # --------------------------------------------------------------------------------------

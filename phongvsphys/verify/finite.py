@@ -154,7 +154,7 @@ class FiniteCheck:
             detail = (f"no NaN, Inf or negative value in {total} queries ({len(sets) + 1} query sets, "
                       f"{len(floats)} parameters at extremes)")
         else:
-            name, quantity, kind, count, k = found[0]
+            name, quantity, kind, count, k = max(found, key=lambda f: f[3])  # the most frequent failure
             a, b = where[name]
             others = len({(f[0], f[1], f[2]) for f in found}) - 1
             detail = (f"{quantity} is {kind} on '{name}' ({count} queries), e.g. wi = {fmt_dir(a[k])}, "
