@@ -148,9 +148,9 @@ def test_each_bug_fails_its_own_check(bug, k, check, words):
     assert check in failed(result)
     assert words in result.checks[check].detail, result.checks[check].detail
     assert "\n" not in result.checks[check].detail
-    # The other checks see nothing wrong (the weight without cos also inflates the albedo's
-    # variance: only chi2, reciprocity, finite, gradient and components are asserted there).
-    allowed = {check, "energy"} if bug == "weight_without_cos" else {check}
+    # The other checks see nothing wrong, but for two knock-on effects: the weight without cos
+    # (k / cos) may push the albedo estimate up, and a NaN weight is not eval/pdf either.
+    allowed = {check} | {"weight_without_cos": {"energy"}, "nan_at_grazing": {"sample_weight"}}.get(bug, set())
     assert failed(result) <= allowed, [c.detail for c in result.failures]
 
 
