@@ -89,9 +89,15 @@ class Chi2Check:
             shape = (int(test.res.y), int(test.res.x))
             observed = np.asarray(test.histogram, dtype=np.float64).reshape(shape)
             expected = np.asarray(test.pdf, dtype=np.float64).reshape(shape)
-            p = float(test.p_value[0] if dr.is_array_v(test.p_value) else test.p_value)
+            p = _scalar(test.p_value)
             reason = _reason(test.messages)
+            # What fraction of sample() calls gave a direction, and what pdf() integrates to: a
+            # pdf that is not the density of the samples shows as a difference of the two.
+            sums = (_scalar(test.histogram_sum), _scalar(test.pdf_sum))
+            if not ok:
+                reason += f" (samples kept {sums[0]:.4f}, pdf integral {sums[1]:.4f})"
             results.append({"theta_i_deg": theta, "passed": bool(ok), "p_value": p if np.isfinite(p) else 0.0,
+                            "samples_kept": sums[0], "pdf_integral": sums[1],
                             "observed": observed, "expected": expected, "reason": reason})
         worst = min(results, key=lambda r: (r["passed"], r["p_value"]))
         failed = [r for r in results if not r["passed"]]
@@ -106,11 +112,17 @@ class Chi2Check:
         return check
 
 
+def _scalar(value) -> float:
+    """A Dr.Jit value of width 1 (or a Python number) as a float."""
+    return float(value[0] if dr.is_array_v(value) else value)
+
+
 def _reason(messages: str) -> str:
     """The line of ``ChiSquareTest.messages`` that says why it failed, or its verdict."""
     lines = [ln.strip() for ln in messages.splitlines() if ln.strip()]
     for key in ("Failure", "Encountered", "greater", "Rejected"):
         for line in lines:
             if key in line:
-                return line.replace(' Target density and histogram were written to "chi2_data.py".', "")
+                line = line.replace(' Target density and histogram were written to "chi2_data.py".', "")
+                return line.replace("***** Rejected ***** the null hypothesis", "null hypothesis rejected").rstrip(".")
     return lines[-1] if lines else "no message"
