@@ -47,10 +47,13 @@ class Check:
         return "skip" if self.skipped else ("pass" if self.passed else "FAIL")
 
     def summary(self) -> dict:
-        """The JSON-ready fields (no arrays)."""
-        return {"name": self.name, "status": self.status, "passed": self.passed, "figure": self.figure,
-                "threshold": self.threshold, "sense": self.sense, "detail": self.detail,
-                "seconds": round(self.seconds, 3)}
+        """The JSON-ready fields (no arrays; the list of problems where the check keeps one)."""
+        out = {"name": self.name, "status": self.status, "passed": self.passed, "figure": self.figure,
+               "threshold": self.threshold, "sense": self.sense, "detail": self.detail,
+               "seconds": round(self.seconds, 3)}
+        if "problems" in self.data:  # finite, components: every failure, not only the detail's example
+            out["problems"] = self.data["problems"]
+        return out
 
 
 def skipped(name: str, why: str) -> Check:
