@@ -259,6 +259,18 @@ def test_cli_exit_0_when_everything_passes_and_the_page(capsys, tmp_path):
 
 
 @pytest.mark.slow
+def test_the_page_escapes_what_it_shows_and_lists_every_failure(tmp_path):
+    from phongvsphys.verify.page import write_page
+
+    nan = verify(broken("nan_at_grazing"), quick=True, label="<b>bold</b>", checks=["finite", "chi2"])
+    write_page([nan], tmp_path)
+    page = (tmp_path / "index.html").read_text()
+    assert "<b>bold</b>" not in page and "&lt;b&gt;bold&lt;/b&gt;" in page
+    assert "Every failure of <code>finite</code>" in page
+    assert page.count("<li>") >= len(nan.checks["finite"].data["problems"]) >= 2
+
+
+@pytest.mark.slow
 def test_cli_exit_1_when_a_plugin_bsdf_fails_and_json(capsys, tmp_path):
     plugin = tmp_path / "plugin.py"
     plugin.write_text(PLUGIN.format(folder=str(Path(__file__).parent), bug="non_reciprocal"))

@@ -73,6 +73,12 @@ TEMPLATE = """<!DOCTYPE html>
 <td>{{ "%.1f"|format(c.seconds) }}</td><td class="text">{{ c.detail }}</td></tr>
 {% endfor %}
 </table>
+{% for c in r.checks.values() if c.data.get("problems") %}
+<p>Every failure of <code>{{ c.name }}</code>:</p>
+<ul>{% for p in c.data["problems"] %}
+<li>{% if p is mapping %}{{ p.quantity }} {{ p.kind }} on &lsquo;{{ p.queries }}&rsquo;: {{ p.count }} queries{% else %}{{ p }}{% endif %}</li>
+{% endfor %}</ul>
+{% endfor %}
 {% if r.chi2 %}
 <figure><img class="brdf-figure" src="{{ r.chi2 }}" alt="chi-square histograms of {{ r.label }}">
 <figcaption>Chi-square test per incidence angle (rows): sampled directions (observed counts), the pdf
