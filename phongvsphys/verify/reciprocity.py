@@ -4,7 +4,8 @@ Measured with :func:`phongvsphys.analysis.reciprocity_error` (the view ``analyze
 a grid of outgoing directions at incidence angles from 15 degrees to grazing. A BSDF with
 transmission is skipped: in radiance transport its transmitted part is scaled by
 ``eta^2`` and is not symmetric (Veach 1997, sec. 5.2); so is a Python BSDF whose class says
-``reciprocal = False``.
+``reciprocal = False``. ``roughplastic`` with ``nonlinear=true`` is not skipped: measured, it is
+reciprocal to 3.4e-6 (``phongvsphys verify roughplastic:nonlinear=true``).
 """
 
 from __future__ import annotations
