@@ -1,0 +1,264 @@
+"""``phongvsphys import MODEL.obj -o DIR``: a Wavefront OBJ/MTL model as a Mitsuba 3 scene.
+
+Writes ``DIR/scene.xml``, one PLY file per (object or group, material) pair under
+``DIR/meshes/``, the textures under ``DIR/textures/`` and ``DIR/notes.txt`` (one line per
+thing approximated or not read). Materials are ``phong`` BSDFs (:mod:`.obj_materials`).
+
+- **Meshes** are written with ``mi.Mesh.write_ply``: it writes exactly what Mitsuba's ``ply``
+  loader reads (binary, with the ``nx``/``u``/``v`` names it expects), needs nothing beyond
+  Mitsuba, and the meshes are checked by loading them the same way. Each distinct
+  (position, texcoord, normal) triple of a part is one vertex; a part where some corner lacks
+  a normal (or texcoord) is written without them (Mitsuba then shades it flat); texture ``v``
+  is flipped (``1 - v``), as Mitsuba's own ``obj`` loader does (OBJ's origin is bottom left).
+- **Camera**: an OBJ has none. The default view is OpenGL's (from +z towards -z, y up);
+  ``view`` picks another side. The bounding sphere of the model fills the smaller side of a
+  40 degree field of view (``fov_axis="smaller"``), so every aspect of the film frames it all.
+- **Light**: faces whose material emits (``Ke`` > 0, ``illum 0``) get an ``area`` emitter.
+  With none, or with ``light`` given, one light of the lecture's kinds is put above the camera
+  (:data:`LIGHTS`), with the irradiance ``pi`` at the model's centre (a white Lambertian
+  surface facing it has radiance 1).
+
+The scene XML is written by :func:`_write_scene` (ElementTree): Mitsuba 3.9's
+``mitsuba.parser.write_string`` cannot write a node of a Python plugin (``phong``) it did
+not read from a file.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import UserError
+from .obj_materials import phong_material, xml_id
+from .obj_mtl import read_obj
+
+#: The views: name -> (direction from the model's centre to the camera, up).
+VIEWS = {"front": ((0, 0, 1), (0, 1, 0)), "back": ((0, 0, -1), (0, 1, 0)), "right": ((1, 0, 0), (0, 1, 0)),
+         "left": ((-1, 0, 0), (0, 1, 0)), "top": ((0, 1, 0), (0, 0, -1)), "bottom": ((0, -1, 0), (0, 0, 1))}
+
+#: The lights ``light`` may name (Mitsuba plugin names of the lecture's light types).
+LIGHTS = ("point", "spot", "directional", "area", "constant")
+
+#: The field of view, in degrees, on the film's smaller side.
+FOV = 40.0
+
+SCENE_VERSION = "3.0.0"
+
+
+@dataclass
+class ImportResult:
+    """What :func:`import_obj` wrote: ``scene`` (the scene.xml path), ``parts`` (shape id ->
+    (triangles, material id)), ``notes`` (one line each)."""
+
+    scene: Path
+    parts: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
+
+
+def _part_mesh(model, part, path: Path, name: str) -> list[str]:
+    """Write the faces of ``part`` (an :class:`~.obj_mtl.ObjPart` of ``model``) to the PLY ``path``.
+
+    Returns notes (normals or texcoords present on only some corners)."""
+    import mitsuba as mi
+
+    corners = part.corners.reshape(-1, 3)
+    notes, columns = [], [0]
+    for column, what in ((1, "texture coordinates"), (2, "normals")):
+        given = corners[:, column] >= 0
+        if given.all():
+            columns.append(column)
+        elif given.any():
+            notes.append(f"shape {name!r}: {int((~given).sum())} of {len(given)} corners have no {what}: "
+                         f"written without them")
+    keys, inverse = np.unique(corners[:, columns], axis=0, return_inverse=True)
+    mesh = mi.Mesh(name, len(keys), len(part.corners), has_vertex_normals=2 in columns,
+                   has_vertex_texcoords=1 in columns)
+    params = mi.traverse(mesh)
+    params["vertex_positions"] = mi.Float(model.positions[keys[:, 0]].astype(np.float32).ravel())
+    params["faces"] = mi.UInt32(inverse.reshape(-1).astype(np.uint32))
+    if 1 in columns:
+        uv = model.texcoords[keys[:, columns.index(1)]].copy()
+        uv[:, 1] = 1.0 - uv[:, 1]  # OBJ's v runs up from the bottom; Mitsuba's obj loader flips it too
+        params["vertex_texcoords"] = mi.Float(uv.astype(np.float32).ravel())
+    if 2 in columns:
+        normals = model.normals[keys[:, columns.index(2)]]
+        length = np.linalg.norm(normals, axis=1, keepdims=True)
+        if (length == 0).any():
+            raise UserError(f"{model.path}: shape {name!r} uses a normal (vn) of length 0")
+        params["vertex_normals"] = mi.Float((normals / length).astype(np.float32).ravel())
+    params.update()
+    mesh.write_ply(str(path))
+    return notes
+
+
+def _frame(positions: np.ndarray, view: str):
+    """Camera origin, target, up, distance and radius framing ``positions`` from ``view``."""
+    if view not in VIEWS:
+        raise UserError(f"import: unknown view {view!r}; choose one of {', '.join(VIEWS)}")
+    low, high = positions.min(axis=0), positions.max(axis=0)
+    centre, radius = (low + high) / 2, float(np.linalg.norm(high - low)) / 2
+    if radius == 0:
+        raise UserError("import: the model's faces are all at one point: nothing to frame")
+    direction, up = (np.asarray(v, dtype=np.float64) for v in VIEWS[view])
+    distance = radius / math.sin(math.radians(FOV / 2))  # the bounding sphere touches the smaller side
+    return centre + direction * distance, centre, up, distance, radius
+
+
+def _add(parent: ET.Element, tag: str, name: str | None = None, value=None, **attributes) -> ET.Element:
+    """A child ``<tag name=... value=...>`` of ``parent`` (a tuple value is written ``a, b, c``)."""
+    element = ET.SubElement(parent, tag)
+    if name is not None:
+        element.set("name", name)
+    if value is not None:
+        element.set("value", ", ".join(f"{v:.9g}" for v in value) if isinstance(value, (tuple, list, np.ndarray))
+                    else (f"{value:.9g}" if isinstance(value, float) else str(value)))
+    for key, text in attributes.items():
+        element.set(key, text)
+    return element
+
+
+def _add_value(parent: ET.Element, name: str, value: tuple) -> None:
+    """A phong or emitter parameter (see :class:`~.obj_materials.PhongMaterial`) under ``parent``."""
+    kind = value[0]
+    if kind == "bitmap":
+        texture = _add(parent, "texture", name, type="bitmap")
+        _add(texture, "string", "filename", value[1])
+        _add(texture, "boolean", "raw", "true" if value[2] else "false")
+    else:
+        _add(parent, kind, name, value[1])
+
+
+def _light(scene: ET.Element, kind: str, origin, centre, up, radius: float) -> str:
+    """Add the ``kind`` light above the camera at ``origin`` (irradiance pi at ``centre``); its note."""
+    position = origin + up * radius
+    distance = float(np.linalg.norm(position - centre))
+    if kind == "constant":
+        emitter = _add(scene, "emitter", type="constant", id="light")
+        _add(emitter, "rgb", "radiance", (1.0, 1.0, 1.0))
+        return "light: a constant environment of radiance 1 (irradiance pi on an unoccluded surface)"
+    if kind == "area":
+        # A square of side `radius` facing the centre; L A / d^2 = pi at the centre (small-source limit).
+        shape = _add(scene, "shape", type="rectangle", id="light")
+        transform = _add(shape, "transform", "to_world")
+        _add(transform, "scale", value=radius / 2)
+        _add(transform, "lookat", origin=", ".join(f"{v:.9g}" for v in position),
+             target=", ".join(f"{v:.9g}" for v in centre), up=", ".join(f"{v:.9g}" for v in up))
+        emitter = _add(shape, "emitter", type="area")
+        radiance = math.pi * distance ** 2 / radius ** 2
+        _add(emitter, "rgb", "radiance", (radiance,) * 3)
+        return (f"light: an area light (a {radius:.4g} x {radius:.4g} square, radiance {radiance:.4g}) above the "
+                f"camera, irradiance about pi at the model's centre")
+    if kind == "directional":
+        emitter = _add(scene, "emitter", type="directional", id="light")
+        _add(emitter, "vector", "direction", tuple(centre - position))
+        _add(emitter, "rgb", "irradiance", (math.pi,) * 3)
+        return "light: a directional light from above the camera, irradiance pi"
+    emitter = _add(scene, "emitter", type=kind, id="light")
+    if kind == "spot":
+        transform = _add(emitter, "transform", "to_world")
+        _add(transform, "lookat", origin=", ".join(f"{v:.9g}" for v in position),
+             target=", ".join(f"{v:.9g}" for v in centre), up=", ".join(f"{v:.9g}" for v in up))
+        cutoff = min(89.0, 1.5 * math.degrees(math.atan2(radius, distance)))
+        _add(emitter, "float", "cutoff_angle", cutoff)
+    else:
+        _add(emitter, "point", "position", tuple(position))
+    _add(emitter, "rgb", "intensity", (math.pi * distance ** 2,) * 3)
+    return (f"light: a {kind} light of intensity {math.pi * distance ** 2:.4g} W/sr above the camera "
+            f"(irradiance pi at the model's centre)")
+
+
+def _write_scene(path: Path, camera, size, spp: int, materials, shapes, lights: list, header: str) -> None:
+    """Write the scene XML ``path``: ``camera`` (origin, target, up, distance, radius), ``size``
+    (width, height), ``spp``, ``materials`` (:class:`~.obj_materials.PhongMaterial`), ``shapes``
+    (id, PLY name, material id, emission or None), ``lights`` (kinds to add); ``header`` a comment."""
+    from ..scene_xml import xml_comment
+
+    origin, target, up, distance, radius = camera
+    scene = ET.Element("scene", version=SCENE_VERSION)
+    integrator = _add(scene, "integrator", type="path")
+    _add(integrator, "integer", "max_depth", 8)
+    sensor = _add(scene, "sensor", type="perspective", id="camera")
+    _add(sensor, "float", "fov", FOV)
+    _add(sensor, "string", "fov_axis", "smaller")
+    _add(sensor, "float", "near_clip", max(distance - radius, distance) * 1e-3)
+    _add(sensor, "float", "far_clip", (distance + radius) * 10)
+    transform = _add(sensor, "transform", "to_world")
+    _add(transform, "lookat", origin=", ".join(f"{v:.9g}" for v in origin),
+         target=", ".join(f"{v:.9g}" for v in target), up=", ".join(f"{v:.9g}" for v in up))
+    sampler = _add(sensor, "sampler", type="independent")
+    _add(sampler, "integer", "sample_count", spp)
+    film = _add(sensor, "film", type="hdrfilm")
+    _add(film, "integer", "width", size[0])
+    _add(film, "integer", "height", size[1])
+    _add(film, "rfilter", type="box")
+    for material in materials:
+        bsdf = _add(scene, "bsdf", type="phong", id=material.id)
+        for name, value in material.params.items():
+            _add_value(bsdf, name, value)
+    for shape_id, mesh, material_id, emission in shapes:
+        shape = _add(scene, "shape", type="ply", id=shape_id)
+        _add(shape, "string", "filename", f"meshes/{mesh}")
+        _add(shape, "ref", id=material_id)
+        if emission is not None:
+            _add_value(_add(shape, "emitter", type="area"), "radiance", emission)
+    notes = [_light(scene, kind, origin, target, up, radius) for kind in lights]
+    ET.indent(scene, "    ")
+    path.write_text(xml_comment(header) + "\n" + ET.tostring(scene, encoding="unicode") + "\n", encoding="utf-8")
+    return notes
+
+
+def import_obj(obj: Path, out: Path, view: str = "front", lobe: str | None = None, light: str | None = None,
+               size: tuple = (320, 240), spp: int = 64) -> ImportResult:
+    """Import the OBJ file ``obj`` into the (existing, empty) folder ``out``; see the module docstring.
+
+    Parameters: ``view`` a key of :data:`VIEWS`; ``lobe`` ``"blinn"`` (the MTL spec's, default)
+    or ``"phong"``; ``light`` one of :data:`LIGHTS` (``None``: a point light only where no
+    material emits); ``size`` the film's (width, height); ``spp`` samples per pixel.
+    Raises :class:`UserError` (one line, naming the file and line) for bad input.
+    """
+    if lobe not in (None, "blinn", "phong"):
+        raise UserError(f"import: unknown lobe {lobe!r}; choose blinn (the MTL spec's illum 2) or phong")
+    if light is not None and light not in LIGHTS:
+        raise UserError(f"import: unknown light {light!r}; choose one of {', '.join(LIGHTS)}")
+    obj, out = Path(obj), Path(out)
+    model = read_obj(obj)
+    result = ImportResult(out / "scene.xml", notes=list(model.notes))
+    used = np.unique(np.concatenate([p.corners[:, :, 0].ravel() for p in model.parts]))
+    camera = _frame(model.positions[used], view)
+    (out / "meshes").mkdir(exist_ok=True)
+    materials, shapes, taken = {}, [], set()
+    for part in model.parts:
+        name = part.material or "default"
+        if name not in materials:
+            known = model.materials.get(part.material)
+            if part.material is not None and known is None:
+                result.notes.append(f"material {part.material!r} is in no material library: the default "
+                                    f"(diffuse 0.8 grey)")
+            elif part.material is None:
+                result.notes.append("faces before any usemtl: the default material (diffuse 0.8 grey)")
+            materials[name] = phong_material(known, name, lobe, out)
+            result.notes += materials[name].notes
+        material = materials[name]
+        shape_id = xml_id(f"{part.group}-{name}")
+        while shape_id in taken:
+            shape_id += "_"
+        taken.add(shape_id)
+        result.notes += _part_mesh(model, part, out / "meshes" / f"{shape_id}.ply", shape_id)
+        shapes.append((shape_id, f"{shape_id}.ply", material.id, material.emission))
+        result.parts[shape_id] = (len(part.corners), material.id)
+    emits = any(s[3] is not None for s in shapes)
+    lights = [light] if light else ([] if emits else ["point"])
+    result.notes.append(f"camera: the {view} view ({'OpenGL' if view == 'front' else 'chosen'}: from "
+                        f"{VIEWS[view][0]} towards the model, up {VIEWS[view][1]}), the bounding sphere filling a "
+                        f"{FOV:g} degree field of view on the film's smaller side")
+    result.notes.append(f"lobe: Ns read as the exponent of the {'Blinn (half-vector) lobe of the MTL spec' if lobe in (None, 'blinn') else 'mirror (phong) lobe, as --lobe asks'}")
+    result.notes += _write_scene(result.scene, camera, size, spp, materials.values(), shapes, lights,
+                                 f"Imported from {obj.name} by phongvsphys import: {len(shapes)} shapes, "
+                                 f"{len(materials)} phong materials. The phong BSDF is phongvsphys's plugin: "
+                                 f"call phongvsphys.set_variant() before mitsuba.load_file.")
+    (out / "notes.txt").write_text("".join(f"{line}\n" for line in result.notes), encoding="utf-8")
+    return result
