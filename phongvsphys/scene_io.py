@@ -308,7 +308,8 @@ def open_scene(scene, width: int | None = None, height: int | None = None, spp: 
                size: int | None = None, **parameters) -> SceneSource:
     """Parse ``scene`` and fix its film size and sample count: a :class:`SceneSource`.
 
-    Parameters: ``scene``, a path to a Mitsuba XML file or a ``load_dict`` dictionary;
+    Parameters: ``scene``, a path to a Mitsuba XML file (or a Wavefront ``.obj``, imported by
+    :func:`phongvsphys.legacy.obj_import.imported_scene`) or a ``load_dict`` dictionary;
     ``width`` / ``height`` / ``spp``, values for the film and sampler (``None``: the scene's
     own); ``size``, the long side in pixels with the scene's aspect ratio kept (instead of
     ``width`` / ``height``); ``parameters``, values for the file's ``<default>`` entries.
@@ -321,6 +322,11 @@ def open_scene(scene, width: int | None = None, height: int | None = None, spp: 
         path = os.fsdecode(scene)
         _check_path(path)
         label, source = path, path
+        if path.lower().endswith(".obj"):  # a Wavefront OBJ: imported (cached) into a scene of its own
+            from .legacy.obj_import import imported_scene
+
+            path, imported = imported_scene(path)
+            source = path
     elif isinstance(scene, dict):
         if parameters:
             raise ValueError(f"scene parameters {sorted(parameters)} apply to a scene file, not a dictionary")
@@ -340,7 +346,7 @@ def open_scene(scene, width: int | None = None, height: int | None = None, spp: 
                if sampler is not None and "sample_count" in state.nodes[sampler].props.keys() else 4)
     own_width = _count(own_width, "the film width", label, MAX_SIDE)
     own_height = _count(own_height, "the film height", label, MAX_SIDE)
-    notes = []
+    notes = list(imported) if path is not None and label != path else []
     if size is not None:
         size = _count(size, "size", label, MAX_SIDE)
         scale = size / max(own_width, own_height)

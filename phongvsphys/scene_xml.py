@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import UserError
+from .legacy.xml_text import xml_comment  # noqa: F401  (re-exported)
 from .legacy_colours import _fix_colours
 
 #: The scene format version written by the rewrites.
@@ -41,17 +42,6 @@ RENAMED_PLUGINS = {
 DROPPED_PARAMETERS = {
     "hdrfilm": ("banner", "attach_log", "high_quality_edges"),
 }
-
-
-def xml_comment(text: str) -> str:
-    """``<!-- text -->``, valid XML whatever ``text`` holds.
-
-    XML forbids ``--`` inside a comment (and a comment ending in ``-``): each run of
-    hyphens is broken up with spaces, so ``my--mat.xml`` becomes ``my- -mat.xml``.
-    Parameter ``text``: one line of free text (file names, spec strings).
-    """
-    safe = re.sub(r"-(?=-)", "- ", " ".join(str(text).split()))
-    return f"<!-- {safe}{' ' if safe.endswith('-') else ''} -->"
 
 
 @dataclass

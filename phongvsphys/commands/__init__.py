@@ -13,6 +13,7 @@ from . import doctor
 from . import upgrade
 from . import sweep
 from . import render
+from . import import_obj
 
 COMMAND_MODULES = (
     report,
@@ -24,4 +25,5 @@ COMMAND_MODULES = (
     upgrade,
     sweep,
     render,
+    import_obj,
 )

@@ -35,6 +35,7 @@ import numpy as np
 from ..errors import UserError
 from .obj_materials import phong_material, xml_id
 from .obj_mtl import read_obj
+from .xml_text import xml_comment
 
 #: The views: name -> (direction from the model's centre to the camera, up).
 VIEWS = {"front": ((0, 0, 1), (0, 1, 0)), "back": ((0, 0, -1), (0, 1, 0)), "right": ((1, 0, 0), (0, 1, 0)),
@@ -171,12 +172,11 @@ def _light(scene: ET.Element, kind: str, origin, centre, up, radius: float) -> s
             f"(irradiance pi at the model's centre)")
 
 
-def _write_scene(path: Path, camera, size, spp: int, materials, shapes, lights: list, header: str) -> None:
+def _write_scene(path: Path, camera, size, spp: int, materials, shapes, lights: list, header: str) -> list[str]:
     """Write the scene XML ``path``: ``camera`` (origin, target, up, distance, radius), ``size``
     (width, height), ``spp``, ``materials`` (:class:`~.obj_materials.PhongMaterial`), ``shapes``
-    (id, PLY name, material id, emission or None), ``lights`` (kinds to add); ``header`` a comment."""
-    from ..scene_xml import xml_comment
-
+    (id, PLY name, material id, emission or None), ``lights`` (kinds to add); ``header`` a comment.
+    Returns the lights' notes."""
     origin, target, up, distance, radius = camera
     scene = ET.Element("scene", version=SCENE_VERSION)
     integrator = _add(scene, "integrator", type="path")
@@ -262,3 +262,60 @@ def import_obj(obj: Path, out: Path, view: str = "front", lobe: str | None = Non
                                  f"call phongvsphys.set_variant() before mitsuba.load_file.")
     (out / "notes.txt").write_text("".join(f"{line}\n" for line in result.notes), encoding="utf-8")
     return result
+
+
+#: Bump when what :func:`import_obj` writes changes: cached imports of older versions are not reused.
+CACHE_VERSION = "1"
+
+
+def _fingerprint(obj: Path) -> str:
+    """A hash of the OBJ's bytes and of the name, size and time of every file beside it (its
+    MTL files and textures), with :data:`CACHE_VERSION`: an edit to any of them imports anew."""
+    import hashlib
+
+    digest = hashlib.sha256(CACHE_VERSION.encode())
+    digest.update(str(obj.resolve()).encode("utf-8", "surrogateescape"))
+    digest.update(obj.read_bytes())
+    for entry in sorted(obj.resolve().parent.rglob("*")):
+        if entry.is_file():
+            stat = entry.stat()
+            digest.update(f"{entry}\0{stat.st_size}\0{stat.st_mtime_ns}\0".encode("utf-8", "surrogateescape"))
+    return digest.hexdigest()[:24]
+
+
+def imported_scene(obj) -> tuple[str, list[str]]:
+    """The scene.xml of the OBJ file ``obj`` imported with the defaults of :func:`import_obj`, and
+    its notes: for ``report``, ``render`` and ``sweep``, which take an ``.obj`` where a scene goes.
+
+    The import is kept in the cache (:func:`phongvsphys.backend.cache_dir` ``obj/HASH``, see
+    :func:`_fingerprint`), written into a temporary folder and renamed into place, so a run
+    never sees half an import; without a cache folder it goes to a temporary folder removed
+    at exit.
+    """
+    import atexit
+    import os
+    import shutil
+    import tempfile
+
+    from ..backend import cache_dir
+
+    obj = Path(obj)
+    base = cache_dir("obj")
+    if base is None:
+        base = Path(tempfile.mkdtemp(prefix="phongvsphys-obj-"))
+        atexit.register(shutil.rmtree, base, True)
+    folder = base / _fingerprint(obj)
+    if not (folder / "scene.xml").is_file():
+        base.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=".import-", dir=base))
+        try:
+            import_obj(obj, staging)
+            try:
+                os.replace(staging, folder)
+            except OSError:  # another run put the same import there first: use it
+                if not (folder / "scene.xml").is_file():
+                    raise
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)
+    notes = (folder / "notes.txt").read_text(encoding="utf-8").splitlines()
+    return str(folder / "scene.xml"), [f"imported from {obj.name}: {line}" for line in notes]
