@@ -10,7 +10,7 @@ with ``H_j`` "the unit vector bisector between L_j and V": the specular lobe of 
 ``lobe="blinn"`` phong BSDF (``--lobe phong`` reads it as a mirror-lobe exponent instead);
 the plugin's energy normalisation is what the budget's ``normalised_lobe`` step measures.
 ``illum 0`` is "color = Kd" (no lighting): a black BSDF under an ``area`` emitter of radiance
-``Kd``, which renders as exactly ``Kd``; ``illum 1`` is the diffuse and ambient terms only
+``Kd`` (times ``map_Kd``), which renders as exactly that colour; ``illum 1`` is the diffuse and ambient terms only
 (``Ks`` dropped); ``illum 3`` to ``10`` add ray-traced reflection, refraction and
 transparency, which a phong BSDF has not: they are read as ``illum 2`` and named in a note.
 The same appendix says a map's value "is multiplied by" its colour (``map_Kd`` by ``Kd``):
@@ -130,14 +130,14 @@ def phong_material(material: MtlMaterial | None, name: str, lobe: str | None, ou
     params["lobe"] = ("string", lobe or "blinn")
     if material.ka is not None:
         params["ambient_reflectance"] = ("rgb", tuple(material.ka))
-    maps = {"map_Kd": ("diffuse_reflectance", material.kd if illum != 0 else None, True),
+    maps = {"map_Kd": ("diffuse_reflectance" if illum != 0 else None, material.kd, True),
             "map_Ks": ("specular_reflectance", material.ks, True),
             "map_Ka": ("ambient_reflectance", material.ka, True),
             "map_Ns": ("exponent", None if ns is None else (ns,) * 3, False),
             "map_Ke": (None, material.ke, True)}
     for statement, (texture, source_map) in ((k, material.maps[k]) for k in maps if k in material.maps):
         parameter, base, colour = maps[statement]
-        if (statement == "map_Ks" and illum == 1) or (statement == "map_Kd" and illum == 0):
+        if statement == "map_Ks" and illum in (0, 1) or statement == "map_Ke" and illum == 0:
             notes.append(f"{where}: {statement} not used (illum {illum})")
             continue
         value = _texture(texture, tuple(base) if base is not None else (1.0,) * 3, colour, out,
