@@ -1,6 +1,6 @@
 """``phongvsphys upgrade OLD.xml -o NEW.xml``: a Mitsuba 0.5/0.6 scene made loadable in Mitsuba 3.
 
-The rewrite is :func:`phongvsphys.scene_xml.upgrade_scene` (Mitsuba's own parser and
+The rewrite is :func:`phongvsphys.legacy.upgrade.upgrade_scene` (Mitsuba's own parser and
 ``transform_upgrade``, plus what they do not handle); each change is one line on stderr.
 The result is loaded by Mitsuba before it replaces ``NEW.xml`` (so a scene that still does
 not load is reported, and nothing is written), and the input is never overwritten. The files
@@ -44,13 +44,13 @@ def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = 
     phongvsphys.set_variant(variant)
     import mitsuba as mi
 
-    from .. import scene_xml
+    from ..legacy import upgrade as legacy_upgrade
 
     real_new = Path(os.path.realpath(new)) if new.is_symlink() else new  # a link: its file is written
-    rewrite = scene_xml.upgrade_scene(scene_xml.read_scene_text(old), str(old), old.parent, real_new.parent)
+    rewrite = legacy_upgrade.upgrade_scene(legacy_upgrade.read_scene_text(old), str(old), old.parent, real_new.parent)
     # The old name as the header can hold it (one that is not UTF-8 with its bytes escaped).
     old_name = old.name.encode("utf-8", "backslashreplace").decode("utf-8")
-    header = scene_xml.xml_comment(f"Upgraded from {old_name} to Mitsuba {scene_xml.SCENE_VERSION} by phongvsphys "
+    header = legacy_upgrade.xml_comment(f"Upgraded from {old_name} to Mitsuba {legacy_upgrade.SCENE_VERSION} by phongvsphys "
                                    f"upgrade. The phong BSDF is phongvsphys's plugin: import phongvsphys and call "
                                    f"phongvsphys.set_variant() before mitsuba.load_file.")
     for line in rewrite.changes:
@@ -65,7 +65,7 @@ def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = 
                 mi.load_file(tmp)
             except Exception as exc:  # Mitsuba's reason, one line
                 raise UserError(f"upgrade: the upgraded scene still does not load in Mitsuba 3: "
-                                f"{scene_xml.last_line(exc)}") from None
+                                f"{legacy_upgrade.last_line(exc)}") from None
     echo(f"wrote {new} ({len(rewrite.changes)} changes)")
     return rewrite.changes
 
