@@ -1,4 +1,4 @@
-"""``phongvsphys upgrade OLD.xml -o NEW.xml``: a Mitsuba 0.5/0.6 scene made loadable in Mitsuba 3.
+"""``phongvsphys upgrade OLD.xml -o NEW.xml``: a Mitsuba 0.3-0.6 scene made loadable in Mitsuba 3.
 
 The rewrite is :func:`phongvsphys.legacy.upgrade.upgrade_scene` (Mitsuba's own parser and
 ``transform_upgrade``, plus what they do not handle); each change is one line on stderr.
@@ -10,6 +10,7 @@ it ``<include>``s are upgraded with it and inlined into ``NEW.xml`` (they are ne
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 from typing import Optional
 
@@ -20,15 +21,27 @@ from ..output import atomic_file, check_output_file
 from ..scene_io import is_utf8_name
 
 
+def parse_defines(defines) -> dict:
+    """``-D name=value`` options (``mitsuba -D`` syntax) as a dict; a malformed one is a one-line error."""
+    parameters = {}
+    for define in defines or ():
+        name, equals, value = define.partition("=")
+        if not equals or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+            raise UserError(f"upgrade: -D {define!r}: give -D name=value (a name of letters, digits and _)")
+        parameters[name] = value
+    return parameters
+
+
 def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = True, echo=print,
-                report=print, force: bool = True) -> list[str]:
+                report=print, force: bool = True, parameters: dict | None = None) -> list[str]:
     """Upgrade the scene file ``old`` into ``new``; return the list of changes.
 
     Parameters: ``old`` the Mitsuba 0.x scene; ``new`` the output file (not ``old``);
     ``variant`` Mitsuba variant (default: :func:`phongvsphys.set_variant`'s choice);
     ``check`` load the result with ``mi.load_file`` before it replaces ``new``; ``echo``
     where the final line goes; ``report`` where each change goes (stderr in the CLI);
-    ``force`` replace ``new`` if it exists (``False``: refuse, as the CLI does without ``--force``).
+    ``force`` replace ``new`` if it exists (``False``: refuse, as the CLI does without ``--force``);
+    ``parameters`` the ``-D`` values for the scene's ``$name`` attributes (and its includes').
     """
     import phongvsphys
 
@@ -47,7 +60,8 @@ def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = 
     from ..legacy import upgrade as legacy_upgrade
 
     real_new = Path(os.path.realpath(new)) if new.is_symlink() else new  # a link: its file is written
-    rewrite = legacy_upgrade.upgrade_scene(legacy_upgrade.read_scene_text(old), str(old), old.parent, real_new.parent)
+    rewrite = legacy_upgrade.upgrade_scene(legacy_upgrade.read_scene_text(old), str(old), old.parent, real_new.parent,
+                                            parameters)
     # The old name as the header can hold it (one that is not UTF-8 with its bytes escaped).
     old_name = old.name.encode("utf-8", "backslashreplace").decode("utf-8")
     header = legacy_upgrade.xml_comment(f"Upgraded from {old_name} to Mitsuba {legacy_upgrade.SCENE_VERSION} by phongvsphys "
@@ -75,16 +89,18 @@ def register(app: typer.Typer) -> None:
 
     @app.command()
     def upgrade(
-        old: Path = typer.Argument(..., metavar="OLD.xml", help="A Mitsuba 0.5/0.6 scene."),
+        old: Path = typer.Argument(..., metavar="OLD.xml", help="A Mitsuba 0.3-0.6 scene."),
         out: Path = typer.Option(..., "--out", "-o", metavar="NEW.xml",
                                  help="Where to write the Mitsuba 3 scene (a link: the file it points to)."),
         check: bool = typer.Option(True, "--check/--no-check", help="Load the result in Mitsuba before writing it."),
         variant: Optional[str] = typer.Option(None, "--variant", help="Mitsuba variant (default: best available)."),
         force: bool = typer.Option(False, "--force", help="Replace NEW.xml if it exists."),
+        define: list[str] = typer.Option([], "-D", "--define", metavar="NAME=VALUE",
+                                         help="A value for $NAME in the scene and its includes (as mitsuba -D)."),
     ) -> None:
-        """Make a Mitsuba 0.5/0.6 scene load in Mitsuba 3 with the phong plugin; list each change on stderr.
+        """Make a Mitsuba 0.3-0.6 scene load in Mitsuba 3 with the phong plugin; list each change on stderr.
 
         The files the scene <include>s are upgraded too and inlined: NEW.xml is one self-contained file, and the included files (like OLD.xml) are not changed.
         """
         run_upgrade(old, out, variant, check, echo=typer.echo, report=lambda line: typer.echo(line, err=True),
-                    force=force)
+                    force=force, parameters=parse_defines(define))

@@ -1,5 +1,5 @@
 """Mitsuba 0.x colour elements made Mitsuba 3's for ``phongvsphys upgrade``: a ``<spectrum>`` of
-three numbers and a gamma-encoded ``<srgb>`` become linear ``<rgb>`` (IEC 61966-2-1 decoding,
+three numbers (or an emitter's of one), and a gamma-encoded ``<srgb>`` become linear ``<rgb>`` (IEC 61966-2-1 decoding,
 through colour-science); a malformed or non-finite colour is a one-line error naming it.
 """
 
@@ -40,6 +40,16 @@ def _fix_colours(root: ET.Element, source: str) -> list[str]:
             element.set("value", ", ".join(values))
             changes.append(f"{owner}: <spectrum name={name!r}> of three numbers -> <rgb value=\"{', '.join(values)}\"> "
                            f"(Mitsuba 3 reads a spectrum as wavelength:value pairs)")
+        elif element.tag == "spectrum" and element in parents and parents[element].tag == "emitter" and \
+                re.fullmatch(r"\s*[-+0-9.eE]+\s*", element.get("value", "")):
+            # Mitsuba 3 (RGB variants) reads one emitted number as that multiple of the D65
+            # illuminant (10 -> RGB 12.0, 9.5, 9.1); 0.x's was a flat spectrum, grey in RGB.
+            value = element.get("value").strip()
+            _check_numbers([value], element, owner, source)
+            element.tag = "rgb"
+            element.set("value", ", ".join([value] * 3))
+            changes.append(f"{owner}: <spectrum name={name!r} value={value!r}> -> <rgb value=\"{element.get('value')}\"> "
+                           f"(Mitsuba 3 would read one emitted number as a D65 illuminant; 0.x's was flat)")
         elif element.tag == "srgb":
             value = element.get("value", "").strip()
             encoded = _srgb_values(value, element, owner, source)

@@ -23,6 +23,7 @@ from pathlib import Path
 
 from ..errors import UserError
 from .colours import _fix_colours
+from .upgrade_0x import drop_unknown_parameters, fold_emitter_scales, substitute_parameters, upgrade_elements
 from .xml_text import xml_comment  # noqa: F401  (re-exported)
 
 #: The scene format version written by the rewrites.
@@ -104,7 +105,7 @@ def _major(root: ET.Element) -> str:
 
 
 def _inline_includes(root: ET.Element, base_dir: Path, out_dir: Path, source: str,
-                     stack: tuple = ()) -> list[str]:
+                     stack: tuple = (), parameters: dict | None = None) -> list[str]:
     """Replace each ``<include filename=...>`` of ``root`` (read from ``base_dir``) by the file's
     content, itself relocated for ``out_dir`` and with its own includes inlined: the pre-parse
     fixes (``<srgb>``, spectrum triples) then reach the included files, whose own copies are
@@ -112,7 +113,8 @@ def _inline_includes(root: ET.Element, base_dir: Path, out_dir: Path, source: st
     include the same way (a ``<scene>`` root: its children; another root: the element).
     A file of another generation than ``root`` (0.x in 3.x or the reverse) is left to Mitsuba's
     parser, which upgrades each file by its own version. Parameters: ``source`` the including
-    file's name for messages; ``stack`` the files being inlined (an include loop is refused).
+    file's name for messages; ``stack`` the files being inlined (an include loop is refused);
+    ``parameters`` the ``-D`` values put into each included file's ``$name`` attributes.
     Returns one change line per file inlined.
     """
     from ..scene_io import is_utf8_name
@@ -130,6 +132,7 @@ def _inline_includes(root: ET.Element, base_dir: Path, out_dir: Path, source: st
         if resolved in stack:
             raise UserError(f"upgrade: {source} includes {name!r}, which includes itself (an include loop)")
         included = _read_xml(path, "the included file")
+        changes += substitute_parameters(included, parameters or {}, str(path))
         if included.get("version") is None:  # Mitsuba requires one; inlined, the file takes the scene's
             changes.append(f"include {name!r}: no version attribute, read as version {root.get('version')} "
                            f"(the including scene's)")
@@ -144,7 +147,7 @@ def _inline_includes(root: ET.Element, base_dir: Path, out_dir: Path, source: st
                            f"{root.get('version')}), read by Mitsuba's parser as it is")
             continue
         changes += _relocate_paths(included, resolved.parent, out_dir)
-        changes += _inline_includes(included, resolved.parent, out_dir, str(path), stack + (resolved,))
+        changes += _inline_includes(included, resolved.parent, out_dir, str(path), stack + (resolved,), parameters)
         changes += _fix_colours(included, str(path))  # here, so that its messages name that file
         content = list(included) if included.tag == "scene" else [included]
         if included.tag != "scene":
@@ -188,22 +191,26 @@ def read_scene_text(path: Path, command: str = "upgrade") -> str:
 
 
 def _fix_before_parsing(text: str, source: str, base_dir: Path | None = None,
-                        out_dir: Path | None = None) -> tuple[str, list[str]]:
-    """What Mitsuba 3's parser refuses to read at all: spectrum triples and ``<srgb>``, in the
-    scene and in the files it includes (inlined: :func:`_inline_includes`); and, with
-    ``base_dir`` and ``out_dir``, the file names (:func:`_relocate_paths`).
+                        out_dir: Path | None = None, parameters: dict | None = None) -> tuple[str, list[str]]:
+    """What Mitsuba 3's parser refuses to read at all: ``-D`` parameters, the 0.3/0.4 elements
+    (:mod:`.upgrade_0x`), spectrum triples and ``<srgb>``, emitter scales, in the scene and in
+    the files it includes (inlined: :func:`_inline_includes`); and, with ``base_dir`` and
+    ``out_dir``, the file names (:func:`_relocate_paths`).
 
     Parameters: ``text`` the scene XML; ``source`` its name in messages; ``base_dir`` the
     folder the scene was read from (``None``: includes are found from the working folder);
-    ``out_dir`` the folder its upgrade goes to. Returns the fixed XML (comments kept) and the
-    list of changes.
+    ``out_dir`` the folder its upgrade goes to; ``parameters`` the ``-D`` values (name -> value).
+    Returns the fixed XML (comments kept) and the list of changes.
     """
     root = _parse_xml(text, source)
     base = Path(base_dir) if base_dir is not None else Path.cwd()
     out = Path(out_dir) if out_dir is not None else base
-    changes = _relocate_paths(root, base, out) if base_dir is not None and out_dir is not None else []
-    changes += _inline_includes(root, base, out, source)
+    changes = substitute_parameters(root, parameters or {}, source)
+    changes += _relocate_paths(root, base, out) if base_dir is not None and out_dir is not None else []
+    changes += _inline_includes(root, base, out, source, parameters=parameters)
+    changes += upgrade_elements(root, source)
     changes += _fix_colours(root, source)
+    changes += fold_emitter_scales(root, source)
     return ET.tostring(root, encoding="unicode"), changes
 
 
@@ -226,6 +233,7 @@ def _upgrade_nodes(state) -> list[str]:
             if key in props:
                 changes.append(f"{_node_name(props)}: dropped {key}={props[key]} (no Mitsuba 3 equivalent)")
                 del props[key]
+        changes += drop_unknown_parameters(props, _node_name(props))
         if props.plugin_name() == "phong":
             # Mitsuba 0.5/0.6's phong is the energy-normalised mirror lobe of Lafortune and
             # Willems 1994; say so, in case the plugin's defaults ever change.
@@ -241,12 +249,13 @@ def _upgrade_nodes(state) -> list[str]:
 
 
 def upgrade_scene(text: str, source: str = "<string>", base_dir: Path | None = None,
-                  out_dir: Path | None = None) -> Rewrite:
-    """Make the Mitsuba 0.5/0.6 scene ``text`` loadable in Mitsuba 3 with the ``phong`` plugin.
+                  out_dir: Path | None = None, parameters: dict | None = None) -> Rewrite:
+    """Make the Mitsuba 0.3-0.6 scene ``text`` loadable in Mitsuba 3 with the ``phong`` plugin.
 
     Parameters: ``text`` the old scene's XML; ``source`` its name (a path) for messages;
     ``base_dir`` the folder it was read from and ``out_dir`` the folder of the result (file
-    names in the scene are made right for it; both ``None``: left as they are).
+    names in the scene are made right for it; both ``None``: left as they are);
+    ``parameters`` the ``-D name=value`` pairs (``$name`` in the scene and its includes).
     Order: fix what the parser cannot read (:func:`_fix_before_parsing`), parse with
     ``mitsuba.parser.parse_string``, ``transform_upgrade`` (Mitsuba's own 0.x renames: its
     camelCase -> snake_case is reported as one line), then the renames Mitsuba does not
@@ -256,7 +265,7 @@ def upgrade_scene(text: str, source: str = "<string>", base_dir: Path | None = N
     """
     import mitsuba as mi
 
-    fixed, changes = _fix_before_parsing(text, source, base_dir, out_dir)
+    fixed, changes = _fix_before_parsing(text, source, base_dir, out_dir, parameters)
     config = _parser_config()
     try:
         state = mi.parser.parse_string(config, fixed)
