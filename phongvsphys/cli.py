@@ -1,4 +1,4 @@
-"""The ``phongvsphys`` command line: ``report``, ``bench``, ``analyze``, ``fit``, ``scenes``, ``doctor``, ``upgrade``, ``import``.
+"""The ``phongvsphys`` command line: ``report``, ``bench``, ``analyze``, ``fit``, ``scenes``, ``doctor``, ``upgrade``, ``import``, ``convert``.
 
 Each sub-command lives in :mod:`phongvsphys.commands` and registers itself on the Typer
 app. Bad input (``ValueError``, which :class:`~phongvsphys.errors.UserError` is, or a

@@ -14,6 +14,7 @@ from . import upgrade
 from . import sweep
 from . import render
 from . import import_obj
+from . import convert
 
 COMMAND_MODULES = (
     report,
@@ -26,4 +27,5 @@ COMMAND_MODULES = (
     sweep,
     render,
     import_obj,
+    convert,
 )

@@ -1,0 +1,99 @@
+"""``phongvsphys convert SCENE_OR_OBJ --to physical -o DIR``: legacy Phong materials as the physically
+based scene the budget's reference renders, with a table of how far each roughness rule lands
+(:mod:`phongvsphys.legacy.convert`). Written through a staging folder: a failed run leaves
+``DIR`` as it was; the scene is loaded in Mitsuba before it is kept.
+"""
+
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from ..errors import UserError, not_a_file
+
+
+def _phong_scene(source: Path, staging: Path) -> list[str]:
+    """Write ``staging/phong.xml``: the OBJ ``source`` imported, or the Mitsuba 3 scene ``source``
+    with its file names made right for the new folder. Returns the import's notes."""
+    from ..legacy.obj_import import import_obj
+    from ..legacy.upgrade import _read_xml, _relocate_paths
+
+    if source.suffix.lower() == ".obj":
+        result = import_obj(source, staging)
+        os.replace(result.scene, staging / "phong.xml")
+        return result.notes
+    root = _read_xml(source, "the scene")
+    _relocate_paths(root, source.resolve().parent, staging)
+    (staging / "phong.xml").write_text(ET.tostring(root, encoding="unicode"), encoding="utf-8")
+    return []
+
+
+def run_convert(source: Path, out: Path, to: str = "physical", quick: bool = False, variant: str | None = None,
+                echo=print, report=print):
+    """Convert ``source`` (a Mitsuba 3 scene of phong BSDFs, or an OBJ) into ``out``; returns the
+    :class:`~phongvsphys.legacy.convert.MaterialConversion` list. ``quick``: a coarse BRDF grid
+    and a small probe (a smoke test); ``echo`` takes the sentences, ``report`` the notes."""
+    import phongvsphys
+    from ..fitting.metric import make_grid
+    from ..legacy import convert
+    from ..output import staged_folder
+
+    source, out = Path(source), Path(out)
+    if to != "physical":
+        raise UserError(f"convert: --to {to!r}: only 'physical' is implemented (the Phong stand-ins of a physical "
+                        f"scene are in 'phongvsphys report')")
+    if not_a_file(source, "scene file"):
+        raise UserError(f"convert: {not_a_file(source, 'scene file')}")
+    phongvsphys.set_variant(variant)
+    import mitsuba as mi
+
+    grid = make_grid(6, 12, 24) if quick else make_grid()  # the fits' grid
+    probe = (24, 4) if quick else (64, 16)
+    with staged_folder(out, "convert", sources=[source]) as staging:
+        staging = Path(staging)
+        for line in _phong_scene(source, staging):
+            report(f"convert: {line}")
+        try:
+            scene = mi.load_file(str(staging / "phong.xml"), optimize=False)
+        except Exception as exc:
+            raise UserError(f"convert: cannot load {source}: {str(exc).strip().splitlines()[-1]}") from None
+        named = {b.get("id") for b in ET.parse(staging / "phong.xml").getroot().iter("bsdf") if b.get("id")}
+        bsdfs = {}
+        for shape in scene.shapes():
+            bsdf = shape.bsdf()
+            if bsdf.id() in named and hasattr(bsdf, "phong_parameters"):
+                bsdfs.setdefault(bsdf.id(), bsdf)
+        if not bsdfs:
+            raise UserError(f"convert: {source} has no phong BSDF with an id on a shape: nothing to convert")
+        conversions = [convert.convert_material(ident, bsdf, grid, probe) for ident, bsdf in bsdfs.items()]
+        (staging / "scene.xml").write_text(convert.physical_scene(staging / "phong.xml", conversions), encoding="utf-8")
+        try:
+            mi.load_file(str(staging / "scene.xml"), optimize=False)
+        except Exception as exc:  # a bug if it happens: say so in one line, keep DIR as it was
+            raise UserError(f"convert: the physical scene does not load: {str(exc).strip().splitlines()[-1]}") from None
+        convert.write_outputs(staging, conversions, source.name)
+    for conversion in conversions:
+        echo(conversion.sentence)
+    echo(f"wrote {out / 'scene.xml'}, {out / 'materials.mtl'} and {out / 'conversion.md'} "
+         f"({len(conversions)} materials)")
+    return conversions
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``convert`` command to ``app``."""
+
+    @app.command()
+    def convert(
+        source: Path = typer.Argument(..., metavar="SCENE_OR_OBJ", help="A Mitsuba 3 scene of phong BSDFs or an OBJ."),
+        to: str = typer.Option("physical", "--to", help="What to convert to: physical."),
+        out: Path = typer.Option(..., "--out", "-o", metavar="DIR", help="Folder for scene.xml, materials.mtl, "
+                                                                         "conversion.md / .json."),
+        quick: bool = typer.Option(False, "--quick", help="A coarse BRDF grid and a small probe (a smoke test)."),
+        variant: Optional[str] = typer.Option(None, "--variant", help="Mitsuba variant (default: best available)."),
+    ) -> None:
+        """Convert legacy Phong materials to physically based stand-ins, ranking the roughness rules in the field."""
+        run_convert(source, out, to, quick, variant, echo=typer.echo, report=lambda line: typer.echo(line, err=True))
