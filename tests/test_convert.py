@@ -1,0 +1,125 @@
+"""``phongvsphys convert SCENE_OR_OBJ --to physical -o DIR`` and the community roughness formulas.
+
+The formulas are checked against the figures at Ns = 100 that issue 19 quotes from each
+project (Blender 0.68, trimesh 0.37, Azure 0.14, Maxon 0.34, Unity 0.00, Arnold 0.14); the
+conversions run with ``--quick`` (a coarse BRDF grid, a 24 px probe) on tiny models.
+"""
+
+import json
+import math
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import phongvsphys  # noqa: F401  (first: libLLVM choice)
+
+import mitsuba as mi
+import numpy as np
+import pytest
+
+from helpers import one_error_line
+from phongvsphys import cli
+from phongvsphys.legacy.convert import min_alpha, with_alpha
+from phongvsphys.legacy.obj_mtl import read_mtl
+from phongvsphys.model import legacy_roughness as rules
+
+pytestmark = pytest.mark.usefixtures("private_cache")
+
+
+def run(argv, capsys):
+    status = cli.main([str(a) for a in argv])
+    captured = capsys.readouterr()
+    return status, captured.out, captured.err
+
+
+@pytest.mark.parametrize("rule, expected", [("blender", 0.68), ("trimesh", 0.37), ("azure", 0.14), ("maxon", 0.34),
+                                            ("unity", 0.00), ("arnold", 0.14)])
+def test_the_formulas_give_the_figures_quoted_at_ns_100(rule, expected):
+    formula, _ = rules.FORMULAS[rule]
+    assert round(formula(100.0, (1.0, 1.0, 1.0)), 2) == pytest.approx(expected)
+
+
+def test_blender_inverts_its_exporter_and_assimp_scales_by_the_ks_luminance():
+    # Blender's exporter writes Ns = 1000 (1 - r)^2; its importer must give r back.
+    for r in (0.0, 0.2, 0.5, 0.9, 1.0):
+        assert rules.blender(1000.0 * (1.0 - r) ** 2, (1, 1, 1)) == pytest.approx(r)
+    assert rules.assimp_gltf(100.0, (1, 1, 1)) == pytest.approx(rules.blender(100.0, (1, 1, 1)))
+    assert rules.assimp_gltf(1000.0, (0.5, 0.5, 0.5)) == pytest.approx(0.5)
+
+
+def test_with_alpha_changes_every_alpha_and_nothing_else():
+    blend = {"type": "blendbsdf", "weight": 0.3, "diffuse": {"type": "diffuse"},
+             "specular": {"type": "roughconductor", "alpha": 0.1, "distribution": "beckmann"}}
+    changed = with_alpha(blend, 0.4)
+    assert changed["specular"]["alpha"] == 0.4 and blend["specular"]["alpha"] == 0.1
+    assert {k: v for k, v in changed["specular"].items() if k != "alpha"} == {"type": "roughconductor",
+                                                                             "distribution": "beckmann"}
+    assert changed["weight"] == 0.3 and changed["diffuse"] == {"type": "diffuse"}
+
+
+def _model(folder: Path) -> Path:
+    (folder / "m.mtl").write_text("newmtl plastic\nKd 0.6 0.1 0.1\nKs 0.04 0.04 0.04\nNs 100\n"
+                                  "newmtl satin\nKd 0.2 0.2 0.2\nKs 0.5 0.5 0.5\nNs 10\n"
+                                  "newmtl wall\nKd 0.7 0.7 0.7\n")
+    obj = folder / "m.obj"
+    obj.write_text("mtllib m.mtl\n" + "".join(
+        f"o {m}\nusemtl {m}\nv {i} 0 0\nv {i + 1} 0 0\nv {i + 1} 1 0\nv {i} 1 0\nf -4 -3 -2 -1\n"
+        for i, m in enumerate(("plastic", "satin", "wall"))))
+    return obj
+
+
+@pytest.mark.slow
+def test_convert_writes_a_loadable_physical_scene_an_mtl_and_a_ranked_table(tmp_path, capsys):
+    out = tmp_path / "out"
+    status, stdout, err = run(["convert", _model(tmp_path), "--to", "physical", "-o", out, "--quick"], capsys)
+    assert status == 0, err
+    table = json.loads((out / "conversion.json").read_text())["materials"]
+    by_id = {m["id"]: m for m in table}
+    assert by_id["wall"]["kind"] == "diffuse" and by_id["wall"]["candidates"] == []
+    scene = mi.load_file(str(out / "scene.xml"), optimize=False)
+    written = {s.bsdf().id(): s.bsdf() for s in scene.shapes()}
+    assert not any(hasattr(b, "phong_parameters") for b in written.values())  # no phong BSDF is left
+    materials, _ = read_mtl(out / "materials.mtl")
+    for ident in ("plastic", "satin"):
+        entry = by_id[ident]
+        names = [c["name"] for c in entry["candidates"]]
+        assert names == list(rules.FORMULAS) + ["walter", "fit"]
+        resolved = [c for c in entry["candidates"] if c["resolved"]]
+        chosen = next(c for c in entry["candidates"] if c["name"] == entry["chosen"])
+        walter = next(c for c in entry["candidates"] if c["name"] == "walter")
+        assert walter["alpha"] == pytest.approx(math.sqrt(2 / (entry["phong"]["n"] + 2)))
+        if walter["resolved"]:  # satin (n = 10): the least BRDF-space error of the lobes the grid sees
+            assert chosen["brdf_error"] == min(c["brdf_error"] for c in resolved)
+            assert "further from the Phong lobe than" in entry["sentence"]
+        else:  # plastic (n = 100) on the --quick grid: the Phong lobe itself is too narrow to rank
+            assert entry["chosen"] == "walter" and "narrower than the BRDF metric's grid" in entry["sentence"]
+        # The formulas' alphas are r^2 of their own roughness (clipped at the bottom of the range).
+        for c in entry["candidates"][:len(rules.FORMULAS)]:
+            assert c["alpha"] == pytest.approx(max(c["roughness"] ** 2, 1e-3))
+        # The scene and the MTL carry the chosen alpha: Pr is its square root (perceptual).
+        element = next(b for b in ET.parse(out / "scene.xml").getroot().iter("bsdf") if b.get("id") == ident)
+        alpha = next(float(f.get("value")) for f in element.iter("float") if f.get("name") == "alpha")
+        assert alpha == pytest.approx(chosen["alpha"], rel=1e-5)
+        pr = next(float(o.split()[1]) for o in materials[ident].other if o.startswith("Pr "))
+        assert pr == pytest.approx(math.sqrt(chosen["alpha"]), rel=1e-5)
+        assert entry["sentence"] in stdout
+    assert {by_id[m]["chosen"] == "walter" for m in ("plastic", "satin")} == {True, False}  # both branches ran
+    assert (out / "phong.xml").is_file() and "| rule | r | alpha |" in (out / "conversion.md").read_text()
+
+
+def test_the_metric_cannot_see_lobes_narrower_than_two_grid_steps():
+    from phongvsphys.fitting.metric import make_grid
+
+    grid = make_grid(6, 12, 24)
+    # Two of the coarser of the grid's steps: theta_l (80 degrees / n_theta_l) and phi_l (180 / n_phi_l).
+    assert min_alpha(grid) == pytest.approx(2 * math.radians(max(80 / 12, 180 / 24)))
+    assert min_alpha(make_grid()) == pytest.approx(2 * math.radians(max(80 / 60, 180 / 120)))
+
+
+def test_convert_refuses_what_it_cannot_do_in_one_line(tmp_path, capsys):
+    status, _, err = run(["convert", _model(tmp_path), "--to", "phong", "-o", tmp_path / "out"], capsys)
+    assert status == 2 and "--to 'phong'" in one_error_line(err)
+    scene = tmp_path / "plain.xml"
+    scene.write_text('<scene version="3.0.0"><shape type="sphere"><bsdf type="diffuse"/></shape></scene>')
+    status, _, err = run(["convert", scene, "-o", tmp_path / "out", "--quick"], capsys)
+    assert status == 2 and "no phong BSDF" in one_error_line(err)
+    assert not (tmp_path / "out").exists()
