@@ -103,7 +103,7 @@ def test_convert_writes_a_loadable_physical_scene_an_mtl_and_a_ranked_table(tmp_
         assert pr == pytest.approx(math.sqrt(chosen["alpha"]), rel=1e-5)
         assert entry["sentence"] in stdout
     assert {by_id[m]["chosen"] == "walter" for m in ("plastic", "satin")} == {True, False}  # both branches ran
-    assert (out / "phong.xml").is_file() and "| rule | r | alpha |" in (out / "conversion.md").read_text()
+    assert (out / "source.xml").is_file() and "| rule | r | alpha |" in (out / "conversion.md").read_text()
 
 
 def test_the_metric_cannot_see_lobes_narrower_than_two_grid_steps():
@@ -116,10 +116,28 @@ def test_the_metric_cannot_see_lobes_narrower_than_two_grid_steps():
 
 
 def test_convert_refuses_what_it_cannot_do_in_one_line(tmp_path, capsys):
-    status, _, err = run(["convert", _model(tmp_path), "--to", "phong", "-o", tmp_path / "out"], capsys)
-    assert status == 2 and "--to 'phong'" in one_error_line(err)
+    status, _, err = run(["convert", _model(tmp_path), "--to", "gold", "-o", tmp_path / "out"], capsys)
+    assert status == 2 and "--to 'gold'" in one_error_line(err)
     scene = tmp_path / "plain.xml"
     scene.write_text('<scene version="3.0.0"><shape type="sphere"><bsdf type="diffuse"/></shape></scene>')
     status, _, err = run(["convert", scene, "-o", tmp_path / "out", "--quick"], capsys)
     assert status == 2 and "no phong BSDF" in one_error_line(err)
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+def test_convert_to_phong_writes_the_phong_stand_ins(tmp_path, capsys):
+    scene_file = Path(__file__).parents[1] / "scenes" / "physical_only.xml"
+    out = tmp_path / "out"
+    status, stdout, err = run(["convert", scene_file, "--to", "phong", "-o", out], capsys)
+    assert status == 0, err
+    scene = mi.load_file(str(out / "scene.xml"), optimize=False)
+    assert all(hasattr(s.bsdf(), "phong_parameters") for s in scene.shapes() if s.emitter() is None)
+    table = {m["id"]: m for m in json.loads((out / "conversion.json").read_text())["materials"]}
+    materials, _ = read_mtl(out / "materials.mtl")
+    for ident, entry in table.items():
+        assert materials[ident].ns == pytest.approx(entry["phong"]["n"], rel=1e-5) and materials[ident].illum == 2
+        assert materials[ident].kd == pytest.approx(tuple(entry["phong"]["k_d"]), abs=1e-5)
+    # A Lambertian BSDF is exactly a Phong one with k_s = 0: its BRDF-space error is 0.
+    assert table["floor_grey"]["phong"]["k_s"] == [0.0, 0.0, 0.0] and "relative BRDF error 0.000" in stdout
+    assert table["aluminium"]["phong"]["k_d"] == [0.0, 0.0, 0.0] and table["aluminium"]["phong"]["n"] > 100

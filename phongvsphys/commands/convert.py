@@ -17,18 +17,18 @@ from ..errors import UserError, not_a_file
 
 
 def _phong_scene(source: Path, staging: Path) -> list[str]:
-    """Write ``staging/phong.xml``: the OBJ ``source`` imported, or the Mitsuba 3 scene ``source``
+    """Write ``staging/source.xml``: the OBJ ``source`` imported, or the Mitsuba 3 scene ``source``
     with its file names made right for the new folder. Returns the import's notes."""
     from ..legacy.obj_import import import_obj
     from ..legacy.upgrade import _read_xml, _relocate_paths
 
     if source.suffix.lower() == ".obj":
         result = import_obj(source, staging)
-        os.replace(result.scene, staging / "phong.xml")
+        os.replace(result.scene, staging / "source.xml")
         return result.notes
     root = _read_xml(source, "the scene")
     _relocate_paths(root, source.resolve().parent, staging)
-    (staging / "phong.xml").write_text(ET.tostring(root, encoding="unicode"), encoding="utf-8")
+    (staging / "source.xml").write_text(ET.tostring(root, encoding="unicode"), encoding="utf-8")
     return []
 
 
@@ -43,9 +43,9 @@ def run_convert(source: Path, out: Path, to: str = "physical", quick: bool = Fal
     from ..output import staged_folder
 
     source, out = Path(source), Path(out)
-    if to != "physical":
-        raise UserError(f"convert: --to {to!r}: only 'physical' is implemented (the Phong stand-ins of a physical "
-                        f"scene are in 'phongvsphys report')")
+    if to not in ("physical", "phong"):
+        raise UserError(f"convert: --to {to!r}: choose physical (Phong materials to physical stand-ins) or phong "
+                        f"(physical materials to Phong stand-ins)")
     if not_a_file(source, "scene file"):
         raise UserError(f"convert: {not_a_file(source, 'scene file')}")
     phongvsphys.set_variant(variant)
@@ -58,19 +58,28 @@ def run_convert(source: Path, out: Path, to: str = "physical", quick: bool = Fal
         for line in _phong_scene(source, staging):
             report(f"convert: {line}")
         try:
-            scene = mi.load_file(str(staging / "phong.xml"), optimize=False)
+            scene = mi.load_file(str(staging / "source.xml"), optimize=False)
         except Exception as exc:
             raise UserError(f"convert: cannot load {source}: {str(exc).strip().splitlines()[-1]}") from None
-        named = {b.get("id") for b in ET.parse(staging / "phong.xml").getroot().iter("bsdf") if b.get("id")}
+        named = {b.get("id") for b in ET.parse(staging / "source.xml").getroot().iter("bsdf") if b.get("id")}
         bsdfs = {}
         for shape in scene.shapes():
             bsdf = shape.bsdf()
-            if bsdf.id() in named and hasattr(bsdf, "phong_parameters"):
+            if bsdf.id() in named and hasattr(bsdf, "phong_parameters") == (to == "physical"):
                 bsdfs.setdefault(bsdf.id(), bsdf)
         if not bsdfs:
-            raise UserError(f"convert: {source} has no phong BSDF with an id on a shape: nothing to convert")
-        conversions = [convert.convert_material(ident, bsdf, grid, probe) for ident, bsdf in bsdfs.items()]
-        (staging / "scene.xml").write_text(convert.physical_scene(staging / "phong.xml", conversions), encoding="utf-8")
+            raise UserError(f"convert: {source} has no {'phong' if to == 'physical' else 'physical'} BSDF with an "
+                            f"id on a shape: nothing to convert")
+        if to == "physical":
+            conversions = [convert.convert_material(ident, bsdf, grid, probe) for ident, bsdf in bsdfs.items()]
+        else:
+            conversions = []
+            for ident, bsdf in bsdfs.items():
+                try:
+                    conversions.append(convert.phong_conversion(ident, bsdf, grid))
+                except ValueError as exc:  # a BSDF with no Phong stand-in (textured, anisotropic): kept as it is
+                    report(f"convert: {ident} kept as it is: {exc}")
+        (staging / "scene.xml").write_text(convert.physical_scene(staging / "source.xml", conversions), encoding="utf-8")
         try:
             mi.load_file(str(staging / "scene.xml"), optimize=False)
         except Exception as exc:  # a bug if it happens: say so in one line, keep DIR as it was
@@ -89,11 +98,11 @@ def register(app: typer.Typer) -> None:
     @app.command()
     def convert(
         source: Path = typer.Argument(..., metavar="SCENE_OR_OBJ", help="A Mitsuba 3 scene of phong BSDFs or an OBJ."),
-        to: str = typer.Option("physical", "--to", help="What to convert to: physical."),
+        to: str = typer.Option("physical", "--to", help="physical (Phong to physical stand-ins) or phong (the reverse)."),
         out: Path = typer.Option(..., "--out", "-o", metavar="DIR", help="Folder for scene.xml, materials.mtl, "
                                                                          "conversion.md / .json."),
         quick: bool = typer.Option(False, "--quick", help="A coarse BRDF grid and a small probe (a smoke test)."),
         variant: Optional[str] = typer.Option(None, "--variant", help="Mitsuba variant (default: best available)."),
     ) -> None:
-        """Convert legacy Phong materials to physically based stand-ins, ranking the roughness rules in the field."""
+        """Convert legacy Phong materials to physically based stand-ins (ranking the roughness rules in the field), or back."""
         run_convert(source, out, to, quick, variant, echo=typer.echo, report=lambda line: typer.echo(line, err=True))

@@ -18,9 +18,14 @@ sphere under a point light and a dim environment, Mitsuba's ``direct`` integrato
 CIEDE2000 over the sphere against the Phong material). The one chosen is the one of least
 BRDF-space error (candidates narrower than the metric's grid can see, :func:`min_alpha`, are
 not chosen; where the Phong lobe itself is, Walter's mapping is kept and the sentence says
-so). Written: ``DIR/scene.xml`` (the stand-ins as Mitsuba XML), ``DIR/phong.xml``
-(for an OBJ: its import), ``DIR/materials.mtl`` (the MTL PBR extension: ``Kd``, ``Pr``,
-``Pm``, ``Ps``), ``DIR/conversion.md`` and ``DIR/conversion.json`` (a table per material).
+so). Written: ``DIR/scene.xml`` (the stand-ins as Mitsuba XML), ``DIR/source.xml`` (the
+scene converted: an OBJ's import, or a copy), ``DIR/materials.mtl`` (the MTL PBR extension:
+``Kd``, ``Pr``, ``Pm``, ``Ps``), ``DIR/conversion.md`` and ``DIR/conversion.json`` (a table
+per material).
+
+``--to phong`` goes the other way (:func:`phong_conversion`): each physical BSDF becomes
+its Phong stand-in (:func:`phongvsphys.standins.phong_stand_in`, Blinn lobe, with its
+relative BRDF-space error), and the MTL is a classic one (``Kd``, ``Ks``, ``Ns``, ``illum 2``).
 """
 
 from __future__ import annotations
@@ -232,6 +237,22 @@ def convert_material(material_id: str, bsdf, grid, probe: tuple) -> MaterialConv
     return result
 
 
+def phong_conversion(material_id: str, bsdf, grid) -> MaterialConversion:
+    """The Phong stand-in of the loaded physical BSDF ``bsdf`` (id ``material_id``), its error on ``grid``."""
+    from ..standins import phong_stand_in
+
+    stand_in = phong_stand_in(bsdf, "blinn", grid)
+    eq = stand_in.equivalent
+    error = (f"relative BRDF error {stand_in.relative_error:.3f}" if stand_in.relative_error is not None
+             else "a smooth BSDF, which the BRDF metric cannot see")
+    return MaterialConversion(material_id, {"k_d": tuple(eq.diffuse), "k_s": tuple(eq.specular), "n": eq.exponent,
+                                            "lobe": eq.lobe}, "phong", eq.as_dict(),
+                              sentence=f"{material_id} ({stand_in.plugin}) -> Blinn-Phong k_d "
+                                       f"{', '.join(f'{v:.3g}' for v in eq.diffuse)}, k_s "
+                                       f"{', '.join(f'{v:.3g}' for v in eq.specular)}, n {eq.exponent:.4g} ({error}).",
+                              notes=[f"relative_error={stand_in.relative_error}"])
+
+
 def bsdf_element(value: dict, name: str | None = None, ident: str | None = None, save_bitmap=None) -> ET.Element:
     """The Mitsuba XML element of the ``load_dict`` dictionary ``value`` (a BSDF or texture).
 
@@ -275,8 +296,16 @@ def mtl_text(conversions, source: str) -> str:
     """The MTL file (PBR extension: ``Kd`` base colour as authored, ``Pr`` perceptual roughness,
     ``Pm`` metallic, ``Ps`` sheen; Exocortex's "Extending Wavefront MTL for PBR", as Blender and
     tinyobjloader read it) of ``conversions``."""
-    lines = [f"# Physically based stand-ins of {source}, written by phongvsphys convert (MTL PBR extension)"]
+    if conversions and all(c.kind == "phong" for c in conversions):
+        lines = [f"# Phong stand-ins of {source}, written by phongvsphys convert --to phong"]
+    else:
+        lines = [f"# Physically based stand-ins of {source}, written by phongvsphys convert (MTL PBR extension)"]
     for conversion in conversions:
+        if conversion.kind == "phong":  # --to phong: the classic statements (illum 2: Blinn, as the spec's)
+            p = conversion.phong
+            lines += ["", f"newmtl {conversion.id}", "Kd " + " ".join(f"{v:.6g}" for v in p["k_d"]),
+                      "Ks " + " ".join(f"{v:.6g}" for v in p["k_s"]), f"Ns {p['n']:.6g}", "illum 2"]
+            continue
         alpha = _alpha_of(conversion.bsdf)
         kd = conversion.phong["k_d"] or (0.8, 0.8, 0.8)
         ks = conversion.phong["k_s"] or (0.0, 0.0, 0.0)
@@ -313,7 +342,7 @@ def as_json(conversions) -> dict:
 
 
 def physical_scene(phong_xml: Path, conversions) -> str:
-    """The text of ``phong_xml`` with each converted ``<bsdf id=...>`` replaced by its stand-in
+    """The text of ``phong_xml`` (the source scene) with each converted ``<bsdf id=...>`` replaced by its stand-in
     (a textured stand-in's image written under ``textures/`` beside it)."""
     def save_bitmap(bitmap, counter=[0]):
         counter[0] += 1
