@@ -322,3 +322,22 @@ def test_report_takes_an_obj(tmp_path, capsys):
     record = json.loads((tmp_path / "report" / "report.json").read_text())
     text = json.dumps(record)
     assert "imported from cornell_box.obj" in text and "cornell_box.obj" in text
+
+
+@pytest.mark.slow
+def test_an_edited_mtl_is_imported_anew(tmp_path):
+    import shutil
+
+    from phongvsphys.scene_io import open_scene
+
+    for name in ("cornell_box.obj", "cornell_box.mtl", "checker.png"):
+        shutil.copy(DATA / name, tmp_path / name)
+    first = open_scene(str(tmp_path / "cornell_box.obj"), size=8, spp=1)
+    mtl = tmp_path / "cornell_box.mtl"
+    mtl.write_text(mtl.read_text().replace("Kd 0.63 0.065 0.05", "Kd 0.1 0.2 0.3"))
+    os.utime(mtl, ns=(1, 1))  # another time, whatever the clock's resolution
+    second = open_scene(str(tmp_path / "cornell_box.obj"), size=8, spp=1)
+    assert first.path != second.path
+    scene = second.load()
+    left = next(s for s in scene.shapes() if s.id() == "leftWall-leftWall")
+    assert left.bsdf().phong_parameters().diffuse_rgb == pytest.approx((0.1, 0.2, 0.3))

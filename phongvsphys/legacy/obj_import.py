@@ -269,17 +269,20 @@ CACHE_VERSION = "1"
 
 
 def _fingerprint(obj: Path) -> str:
-    """A hash of the OBJ's bytes and of the name, size and time of every file beside it (its
-    MTL files and textures), with :data:`CACHE_VERSION`: an edit to any of them imports anew."""
+    """A hash of what the import of ``obj`` reads: the OBJ's path and bytes, and the path, size
+    and time of each MTL file and texture it names, with :data:`CACHE_VERSION`: an edit to any
+    of them imports anew. (The OBJ is read once more here; a malformed one fails here, with
+    the import's own message.)"""
     import hashlib
 
+    model = read_obj(obj)
     digest = hashlib.sha256(CACHE_VERSION.encode())
     digest.update(str(obj.resolve()).encode("utf-8", "surrogateescape"))
     digest.update(obj.read_bytes())
-    for entry in sorted(obj.resolve().parent.rglob("*")):
-        if entry.is_file():
-            stat = entry.stat()
-            digest.update(f"{entry}\0{stat.st_size}\0{stat.st_mtime_ns}\0".encode("utf-8", "surrogateescape"))
+    textures = [path for m in model.materials.values() for path, _ in m.maps.values()]
+    for entry in sorted(set(model.libraries) | set(textures)):
+        stat = entry.stat()
+        digest.update(f"{entry}\0{stat.st_size}\0{stat.st_mtime_ns}\0".encode("utf-8", "surrogateescape"))
     return digest.hexdigest()[:24]
 
 

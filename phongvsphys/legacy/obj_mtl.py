@@ -83,7 +83,8 @@ class ObjPart:
 class ObjModel:
     """An OBJ file read: ``positions`` / ``texcoords`` / ``normals`` (float arrays), ``parts``
     (:class:`ObjPart`, in order of first use), ``materials`` (name -> :class:`MtlMaterial`,
-    from every ``mtllib`` found), ``notes`` (one line per thing not read or approximated)."""
+    from every ``mtllib`` found), ``notes`` (one line per thing not read or approximated),
+    ``libraries`` (the MTL files read)."""
 
     path: Path
     positions: np.ndarray
@@ -92,6 +93,7 @@ class ObjModel:
     parts: list
     materials: dict
     notes: list
+    libraries: list = field(default_factory=list)
 
 
 def _logical_lines(path: Path):
@@ -245,7 +247,7 @@ def read_obj(path: Path) -> ObjModel:
     path = Path(path)
     data = {"v": [], "vt": [], "vn": []}
     parts: dict[tuple, list] = {}
-    materials, notes, skipped = {}, [], {}
+    materials, notes, skipped, libraries = {}, [], {}, []
     group, obj_name, material = None, None, None
     for number, line in _logical_lines(path):
         where = f"{path}:{number}"
@@ -281,6 +283,7 @@ def read_obj(path: Path) -> ObjModel:
                                  f"{path.parent / name} and beside the OBJ): its materials get the default")
                     continue
                 found, more = read_mtl(library)
+                libraries.append(library.resolve())
                 materials.update(found)
                 notes += more
         elif keyword in ("s", "mg", "lod", "usemap", "maplib", "shadow_obj", "trace_obj", "bevel", "c_interp",
@@ -297,4 +300,4 @@ def read_obj(path: Path) -> ObjModel:
     return ObjModel(path=path, positions=arrays["v"], texcoords=arrays["vt"], normals=arrays["vn"],
                     parts=[ObjPart(g, m, np.asarray(f, dtype=np.int64).reshape(-1, 3, 3))
                            for (g, m), f in parts.items()],
-                    materials=materials, notes=notes)
+                    materials=materials, notes=notes, libraries=libraries)
