@@ -341,3 +341,23 @@ def test_an_edited_mtl_is_imported_anew(tmp_path):
     scene = second.load()
     left = next(s for s in scene.shapes() if s.id() == "leftWall-leftWall")
     assert left.bsdf().phong_parameters().diffuse_rgb == pytest.approx((0.1, 0.2, 0.3))
+
+
+@pytest.mark.slow
+def test_map_ns_is_data_and_map_ks_colour_each_times_its_value(tmp_path, capsys):
+    # The MTL spec multiplies a map by its statement's value: map_Ns (a scalar map: raw data)
+    # by Ns, map_Ks (a colour map: sRGB, decoded) by Ks.
+    mi.Bitmap(np.full((4, 4, 1), 128, dtype=np.uint8)).write(str(tmp_path / "ns.png"))
+    colour = np.full((4, 4, 3), 255, dtype=np.uint8)
+    colour[..., 1:] = 64
+    mi.Bitmap(colour).write(str(tmp_path / "ks.png"))
+    write(tmp_path, "m.mtl", "newmtl a\nKd 0.3 0.3 0.3\nKs 0.5 0.5 0.5\nNs 100\nmap_Ns ns.png\nmap_Ks ks.png\n")
+    obj = write(tmp_path, "m.obj", "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\n"
+                                   "usemtl a\nf 1/1 2/2 3/3\n")
+    out, notes = imported(tmp_path, obj, capsys)
+    params = mi.traverse(mi.load_file(str(out / "scene.xml")).shapes()[0].bsdf())
+    assert np.ravel(params["exponent.data"]) == pytest.approx(128 / 255 * 100, rel=1e-5)
+    decoded = ((64 / 255 + 0.055) / 1.055) ** 2.4  # IEC 61966-2-1
+    assert np.array(params["specular_reflectance.data"]).reshape(-1, 3)[0] == pytest.approx(
+        (0.5, 0.5 * decoded, 0.5 * decoded), rel=1e-4)
+    assert sum("multiplied by its" in n for n in notes) == 2
