@@ -57,7 +57,7 @@ def test_with_alpha_changes_every_alpha_and_nothing_else():
 
 
 def _model(folder: Path) -> Path:
-    (folder / "m.mtl").write_text("newmtl plastic\nKd 0.6 0.1 0.1\nKs 0.04 0.04 0.04\nNs 100\n"
+    (folder / "m.mtl").write_text("newmtl plastic\nKd 0.6 0.1 0.1\nKs 0.04 0.04 0.04\nNs 100\nNi 1.45\n"
                                   "newmtl satin\nKd 0.2 0.2 0.2\nKs 0.5 0.5 0.5\nNs 10\n"
                                   "newmtl wall\nKd 0.7 0.7 0.7\n")
     obj = folder / "m.obj"
@@ -103,6 +103,9 @@ def test_convert_writes_a_loadable_physical_scene_an_mtl_and_a_ranked_table(tmp_
         assert pr == pytest.approx(math.sqrt(chosen["alpha"]), rel=1e-5)
         assert entry["sentence"] in stdout
     assert {by_id[m]["chosen"] == "walter" for m in ("plastic", "satin")} == {True, False}  # both branches ran
+    ni = [n for n in by_id["plastic"]["notes"] if n.startswith("the MTL's Ni")]
+    assert by_id["plastic"]["kind"] == "plastic" and len(ni) == 1 and "Ni 1.45" in ni[0]
+    assert f"coat IOR {by_id['plastic']['stand_in']['int_ior']:.4g}" in ni[0]
     assert (out / "source.xml").is_file() and "| rule | r | alpha |" in (out / "conversion.md").read_text()
 
 

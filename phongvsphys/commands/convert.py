@@ -16,6 +16,24 @@ import typer
 from ..errors import UserError, not_a_file
 
 
+def _offer_ni(source: Path, conversions) -> None:
+    """For an OBJ ``source``: put each MTL ``Ni`` beside the coat IOR its stand-in got (the
+    stand-ins take the coat's IOR from ``k_s``; ``Ni`` is what the artist wrote)."""
+    from ..legacy.obj_materials import xml_id
+    from ..legacy.obj_mtl import read_obj
+
+    if source.suffix.lower() != ".obj":
+        return
+    written = {xml_id(name): m.ni for name, m in read_obj(source).materials.items() if m.ni is not None}
+    for conversion in conversions:
+        ni = written.get(conversion.id)
+        if ni is not None and "int_ior" in conversion.bsdf:
+            conversion.notes.append(f"the MTL's Ni {ni:g}; the stand-in's coat IOR {conversion.bsdf['int_ior']:.4g} "
+                                    f"(from k_s, so that the coat reflects k_s at normal incidence)")
+        elif ni is not None:
+            conversion.notes.append(f"the MTL's Ni {ni:g}: the {conversion.kind} stand-in has no IOR to take it")
+
+
 def _phong_scene(source: Path, staging: Path) -> list[str]:
     """Write ``staging/source.xml``: the OBJ ``source`` imported, or the Mitsuba 3 scene ``source``
     with its file names made right for the new folder. Returns the import's notes."""
@@ -79,6 +97,7 @@ def run_convert(source: Path, out: Path, to: str = "physical", quick: bool = Fal
                     conversions.append(convert.phong_conversion(ident, bsdf, grid))
                 except ValueError as exc:  # a BSDF with no Phong stand-in (textured, anisotropic): kept as it is
                     report(f"convert: {ident} kept as it is: {exc}")
+        _offer_ni(source, conversions)
         (staging / "scene.xml").write_text(convert.physical_scene(staging / "source.xml", conversions), encoding="utf-8")
         try:
             mi.load_file(str(staging / "scene.xml"), optimize=False)

@@ -323,6 +323,8 @@ def markdown(conversions) -> str:
     lines = []
     for conversion in conversions:
         lines += [f"### {conversion.id} ({conversion.kind})", "", conversion.sentence, ""]
+        lines += [f"- {note}" for note in conversion.notes if note.startswith("the MTL's Ni")]
+        lines += [""] if any(note.startswith("the MTL's Ni") for note in conversion.notes) else []
         if not conversion.candidates:
             continue
         lines += ["| rule | r | alpha | BRDF error (relative) | probe CIEDE2000 |", "|---|---|---|---|---|"]
