@@ -1,4 +1,5 @@
-"""The ``phongvsphys`` command line: ``report``, ``bench``, ``analyze``, ``fit``, ``scenes``, ``doctor``, ``upgrade``, ``verify``.
+"""The ``phongvsphys`` command line: ``report``, ``bench``, ``analyze``, ``fit``, ``scenes``, ``doctor``, ``upgrade``,
+``import``, ``convert``, ``verify``.
 
 Each sub-command lives in :mod:`phongvsphys.commands` and registers itself on the Typer
 app. Bad input (``ValueError``, which :class:`~phongvsphys.errors.UserError` is, or a

@@ -14,6 +14,8 @@ from . import upgrade
 from . import sweep
 from . import render
 from . import verify
+from . import import_obj
+from . import convert
 
 COMMAND_MODULES = (
     report,
@@ -26,4 +28,6 @@ COMMAND_MODULES = (
     sweep,
     render,
     verify,
+    import_obj,
+    convert,
 )
