@@ -9,6 +9,8 @@
     SCENE/STEP.exr          each step's linear radiance (mi.Bitmap), for download
     SCENE/STEP@EV.png       sRGB previews at exposure EV stops around the exposure match
     SCENE/STEP.delta.png    false-colour CIEDE2000 map of what the step changes (vs the previous step)
+    SCENE/B.vs.A.delta.png  the same for any two steps A before B (the compare widget's map)
+    SCENE/STEP.pixels.js    the step's linear RGB (half floats) for the widget's pixel read-out
     SCENE/budget.svg        the chain as a bar chart with the noise floor (matplotlib)
     .phongvsphys-manifest.json  what the report wrote (a rerun replaces exactly that)
 
@@ -39,7 +41,8 @@ import numpy as np
 
 from .catalogue import default_scenes, scene_files  # noqa: F401  (re-exported: the commands use them)
 from .errors import WriteError, exception_line
-from .report_images import EXPOSURE_STOPS, _budget_chart, _display_size, _write_images
+from .report_images import (DELTA_MAP_MAX, EXPOSURE_STOPS, _budget_chart, _display_size, _write_images,
+                            magma_gradient)
 from .report_sections import _atlas_section, _brdf_sections
 from .output import (UNDEFINED, check_output_folder, dumps_strict, foreign_entries, relative_link, staged_folder,
                      strict_json, write_error)
@@ -214,7 +217,7 @@ def _render_scene(path: str, folder: Path, name: str, settings: dict, stand_ins:
     result = error_budget.budget(path, **settings)
     try:
         folder.mkdir()
-        images = _write_images(folder, name, result)
+        images, pairs = _write_images(folder, name, result)
         _budget_chart(folder / "budget.svg", result)
     except (OSError, RuntimeError) as exc:
         # Writing into the staging folder failed (a full disk): the report cannot be complete,
@@ -225,7 +228,7 @@ def _render_scene(path: str, folder: Path, name: str, settings: dict, stand_ins:
         raise error from exc
     display_width, display_height = _display_size(result.width, result.height)
     return {"name": name, "path": path, "status": "ok", "error": None,
-            "budget": _explain_undefined(result.as_dict()), "images": images,
+            "budget": _explain_undefined(result.as_dict()), "images": images, "pairs": pairs,
             "chart": relative_link(name, "budget.svg"),
             "display": {"width": display_width, "height": display_height},
             "seconds": time.perf_counter() - started}
@@ -318,6 +321,7 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size
                           autoescape=select_autoescape(["html", "j2"]))
         html = env.get_template("report.html.j2").render(**data, **data["brdf"], figure=_figure, describe=_describe_parameters,
                                                          exposure_stops=EXPOSURE_STOPS,
+                                                         delta_max=DELTA_MAP_MAX, magma=magma_gradient(),
                                                          link=lambda p: relative_link(*Path(p).parts))
         templates = resources.files("phongvsphys") / "templates"
         for static in STATIC_FILES:

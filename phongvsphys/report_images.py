@@ -38,43 +38,87 @@ def _write_png(path: Path, image: np.ndarray) -> None:
 DELTA_MAP_MAX = 20.0
 
 
-def _delta_map(previous: np.ndarray, current: np.ndarray, scale) -> np.ndarray:
-    """CIEDE2000 map of ``current`` (times its exposure match ``scale``) against ``previous``,
-    in magma false colour (0 black .. :data:`DELTA_MAP_MAX` white) as 8-bit RGB: where a step
-    changes shape or colour, not brightness. In the chart's metric; a FLIP map cost 3x more."""
+def _delta_map(previous: np.ndarray, current: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, float | None]:
+    """CIEDE2000 of ``current``, exposure-matched to ``previous`` over ``mask``, against
+    ``previous``, in magma false colour (0 black .. :data:`DELTA_MAP_MAX` white) as 8-bit RGB,
+    and its mean over ``mask``: where two steps differ in shape or colour, not brightness.
+    The same map (the reference white over ``mask``, :func:`phongvsphys.metrics.reference_white`)
+    as :func:`phongvsphys.metrics.masked_figures`, so for neighbouring steps the mean is the
+    chain's ``ciede2000_matched``. In the chart's metric; a FLIP map cost 3x more."""
     from matplotlib import colormaps
 
-    delta_map, _ = metrics.ciede2000(previous, current * (scale if scale is not None else 1.0))
-    rgb = colormaps["magma"](np.clip(delta_map / DELTA_MAP_MAX, 0.0, 1.0))[..., :3]
-    return (rgb * 255.0 + 0.5).astype(np.uint8)
+    scale = metrics.exposure_scale(previous, current, mask)
+    white = metrics.reference_white(previous, mask)
+    # metrics' own map (private there: the budget only needs its means).
+    delta = np.asarray(metrics._pair_maps(previous, current * (scale if scale is not None else 1.0), white,
+                                          False)[1], dtype=np.float32)
+    mean = float(delta[mask].mean()) if mask.any() else None
+    rgb = colormaps["magma"](np.clip(delta / DELTA_MAP_MAX, 0.0, 1.0))[..., :3]
+    return (rgb * 255.0 + 0.5).astype(np.uint8), mean
 
 
-def _write_images(folder: Path, name: str, result) -> list[dict]:
-    """Every step's EXR, its PNG previews and delta map; one entry per step for the page."""
+def magma_gradient(stops: int = 11) -> str:
+    """The delta maps' colour scale as a CSS ``linear-gradient`` (left 0 .. right
+    :data:`DELTA_MAP_MAX`), for the colour bar under the map."""
+    from matplotlib import colormaps
+
+    colours = colormaps["magma"](np.linspace(0.0, 1.0, stops))[:, :3]
+    return "linear-gradient(to right, " + ", ".join(
+        "#%02x%02x%02x" % tuple(int(c * 255 + 0.5) for c in rgb) for rgb in colours) + ")"
+
+
+def _write_pixels(path: Path, scene: str, step: str, image: np.ndarray) -> None:
+    """``image``'s linear RGB as a script the page loads when the pointer first rests on a
+    comparison (a script, not JSON or a canvas: ``file://`` pages may read neither): base64 of
+    little-endian float16, row-major. Half floats keep it smaller than the EXR; the read-out
+    shows 3 significant digits, within their precision."""
+    import base64
+    import json
+
+    with np.errstate(over="ignore"):
+        half = np.clip(np.asarray(image, dtype=np.float32), -65504.0, 65504.0).astype("<f2")
+    payload = json.dumps({"width": int(image.shape[1]), "height": int(image.shape[0]),
+                          "rgb": base64.b64encode(half.tobytes()).decode("ascii")})
+    key = json.dumps(f"{scene}/{step}")
+    path.write_text(f"(window.phongvsphysPixels = window.phongvsphysPixels || {{}})[{key}] = {payload};\n",
+                    encoding="utf-8")
+
+
+def _write_images(folder: Path, name: str, result) -> tuple[list[dict], list[dict]]:
+    """Every step's EXR, its PNG previews and pixel script; the delta map of every pair of
+    steps (the later one against the earlier, exposure-matched to it). Returns one entry per
+    step and one per pair (``a`` < ``b``, indices into the steps) for the page."""
     import mitsuba as mi
 
     reference = result.steps[-1].image
-    entries, previous = [], None
-    for step, record in zip(result.steps, [None] + list(result.chain)):
+    objects = result.masks.objects
+    entries = []
+    for step in result.steps:
         exr = f"{step.name}.exr"
         mi.Bitmap(np.ascontiguousarray(step.image, dtype=np.float32), mi.Bitmap.PixelFormat.RGB).write(
             str(folder / exr))
-        scale = metrics.exposure_scale(reference, step.image, result.masks.objects)
+        scale = metrics.exposure_scale(reference, step.image, objects)
         shown = step.image * (scale if scale is not None else 1.0)
         previews = {}
         for stop in EXPOSURE_STOPS:
             png = f"{step.name}@{stop:+d}.png"
             _write_png(folder / png, shown * 2.0 ** stop)
             previews[str(stop)] = relative_link(name, png)
-        entry = {"step": step.name, "changes": step.changes, "seconds": step.seconds,
-                 "display_scale": scale, "exr": relative_link(name, exr), "png": previews, "delta": None}
-        if record is not None:
-            delta = f"{step.name}.delta.png"
-            _write_png(folder / delta, _delta_map(previous, step.image, record["delta"].get("exposure_scale")))
-            entry["delta"] = relative_link(name, delta)
-        entries.append(entry)
-        previous = step.image
-    return entries
+        pixels = f"{step.name}.pixels.js"
+        _write_pixels(folder / pixels, name, step.name, step.image)
+        entries.append({"step": step.name, "changes": step.changes, "seconds": step.seconds,
+                        "display_scale": scale, "exr": relative_link(name, exr), "png": previews,
+                        "pixels": relative_link(name, pixels), "delta": None})
+    pairs = []
+    for b, later in enumerate(result.steps):
+        for a, earlier in enumerate(result.steps[:b]):
+            png = f"{later.name}.delta.png" if a == b - 1 else f"{later.name}.vs.{earlier.name}.delta.png"
+            rgb, mean = _delta_map(earlier.image, later.image, objects)
+            _write_png(folder / png, rgb)
+            pairs.append({"a": a, "b": b, "map": relative_link(name, png), "ciede2000": mean})
+            if a == b - 1:
+                entries[b]["delta"] = relative_link(name, png)
+    return entries, pairs
 
 
 def _budget_chart(path: Path, result) -> None:

@@ -5,6 +5,7 @@ would: no console errors, every image loaded, the comparison controls change wha
 shown, and the page is not blank. Chromium and chromedriver come from ``.ci/setup.sh``.
 """
 
+import json
 import tempfile
 from pathlib import Path
 
@@ -98,11 +99,12 @@ def test_comparison_controls_change_what_is_shown(page):
 
     Select(box.find_element("css selector", ".step-b")).select_by_visible_text("shadows")
     assert "shadows%40%2B0.png" in over.get_attribute("src")
-    assert "shadows.delta.png" in delta.get_attribute("src")  # the error view follows the right-hand step
+    assert "shadows.vs.lecture.delta.png" in delta.get_attribute("src")  # the map of the two selected steps
 
-    box.find_element("css selector", ".flip-toggle").click()  # the two sides swap
+    box.find_element("css selector", ".swap").click()  # the two sides swap, and so do the selects
     assert "shadows%40%2B0.png" in under.get_attribute("src") and "lecture%40%2B0.png" in over.get_attribute("src")
-    box.find_element("css selector", ".flip-toggle").click()
+    assert Select(box.find_element("css selector", ".step-a")).first_selected_option.text == "shadows"
+    box.find_element("css selector", ".swap").click()
 
     driver.execute_script("const s = arguments[0]; s.value = 20; s.dispatchEvent(new Event('input'))",
                           box.find_element("css selector", ".split"))
@@ -129,3 +131,116 @@ def test_screenshot_is_not_blank(page):
     # Text, tables and renders on white: a blank (or all-white) page has no variance.
     assert image[..., :3].std() > 20
     assert (image[..., :3].mean(axis=-1) < 128).mean() > 0.01  # some dark ink
+
+
+def compare_state(box) -> dict:
+    """What the widget shows and says: the selects, the two images' and the map's files, the captions."""
+    from selenium.webdriver.support.ui import Select
+
+    def step_of(img):  # ./SCENE/STEP%40%2B0.png -> STEP
+        return img.get_attribute("src").rsplit("/", 1)[1].split("%40")[0]
+
+    return {"a": Select(box.find_element("css selector", ".step-a")).first_selected_option.text,
+            "b": Select(box.find_element("css selector", ".step-b")).first_selected_option.text,
+            "under": step_of(box.find_element("css selector", "img.under")),
+            "over": step_of(box.find_element("css selector", "img.over")),
+            "map": box.find_element("css selector", "img.delta").get_attribute("src").rsplit("/", 1)[1],
+            "map_shown": box.find_element("css selector", "img.delta").value_of_css_property("visibility") == "visible",
+            "caption": box.find_element("css selector", ".compare-caption").text,
+            "map_caption": box.find_element("css selector", ".delta-caption").text}
+
+
+@pytest.mark.slow
+def test_the_map_is_of_the_two_selected_steps_and_changes_with_either_select(page):
+    from selenium.webdriver.support.ui import Select
+
+    driver, out = page
+    box = driver.find_element("css selector", ".compare")
+    steps = json.loads((out / "report.json").read_text())["scenes"][0]["budget"]["steps"]
+    names = [s["name"] for s in steps]
+    chain = json.loads((out / "report.json").read_text())["scenes"][0]["budget"]["chain"]
+    seen = set()
+    for a, b in [("lecture", "physical"), ("lecture", "shadows"), ("occlusion", "shadows"), ("occlusion", "indirect"),
+                 ("indirect", "light_shapes")]:
+        Select(box.find_element("css selector", ".step-a")).select_by_visible_text(a)
+        Select(box.find_element("css selector", ".step-b")).select_by_visible_text(b)
+        state = compare_state(box)
+        earlier, later = sorted((a, b), key=names.index)
+        expected = f"{later}.delta.png" if names.index(later) == names.index(earlier) + 1 else \
+            f"{later}.vs.{earlier}.delta.png"
+        assert state["map"] == expected and state["map_shown"]
+        assert f"between {earlier} and {later}" in state["map_caption"]
+        seen.add(state["map"])
+        if names.index(later) == names.index(earlier) + 1:  # neighbours: the map's mean is the chain's figure
+            record = next(c for c in chain if c["step"] == later)
+            assert f"mean over the object pixels {record['delta']['ciede2000_matched']:.2f}" in state["map_caption"]
+    assert len(seen) == 5  # every change of either select changed the map
+    Select(box.find_element("css selector", ".step-b")).select_by_visible_text("light_shapes")
+    Select(box.find_element("css selector", ".step-a")).select_by_visible_text("light_shapes")
+    state = compare_state(box)
+    assert not state["map_shown"] and "same step" in state["map_caption"]
+    Select(box.find_element("css selector", ".step-a")).select_by_visible_text("lecture")
+    Select(box.find_element("css selector", ".step-b")).select_by_visible_text("physical")
+
+
+@pytest.mark.slow
+def test_swapping_never_contradicts_the_selects_or_captions(page):
+    from selenium.webdriver.support.ui import Select
+
+    driver, _ = page
+    box = driver.find_element("css selector", ".compare")
+    rng = np.random.default_rng(1)
+    options = [o.text for o in Select(box.find_element("css selector", ".step-a")).options]
+    for turn in range(12):
+        action = ["swap", "key", "a", "b"][turn % 4]
+        if action == "swap":
+            box.find_element("css selector", ".swap").click()
+        elif action == "key":
+            box.find_element("css selector", ".view-images").send_keys("s")
+        else:
+            Select(box.find_element("css selector", f".step-{action}")).select_by_visible_text(
+                options[int(rng.integers(len(options)))])
+        state = compare_state(box)
+        assert state["under"] == state["a"] and state["over"] == state["b"], (action, state)
+        assert state["caption"].startswith(f"left: {state['a']}, right: {state['b']} "), (action, state)
+    Select(box.find_element("css selector", ".step-a")).select_by_visible_text("lecture")
+    Select(box.find_element("css selector", ".step-b")).select_by_visible_text("physical")
+
+
+@pytest.mark.slow
+def test_zoom_keeps_whole_pixels_and_the_read_out_gives_both_exr_values(page):
+    import re
+
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    driver, out = page
+    box = driver.find_element("css selector", ".compare")
+    viewport = box.find_element("css selector", ".view-images")
+    zoomed = viewport.find_element("css selector", ".zoomed")
+    assert box.find_element("css selector", "img.under").value_of_css_property("image-rendering") == "pixelated"
+    box.find_element("css selector", ".zoom-in").click()
+    box.find_element("css selector", ".zoom-in").click()
+    matrix = [float(v) for v in re.findall(r"-?[\d.]+", zoomed.value_of_css_property("transform"))]
+    z, tx, ty = matrix[0], matrix[4], matrix[5]
+    assert z == 3 and matrix[3] == 3  # whole multiples: one film pixel is 3x3 screen pixels of the display
+    # the map's viewport follows the same view
+    other = box.find_element("css selector", ".view-delta .zoomed").value_of_css_property("transform")
+    assert other == zoomed.value_of_css_property("transform")
+    width, height = int(viewport.get_attribute("data-width")), int(viewport.get_attribute("data-height"))
+    display = viewport.size["width"] - 2  # inside the 1 px border
+    # a point of the viewport; selenium's offsets are from the element's centre
+    dx, dy = int(0.3 * display - display / 2), int(0.6 * display * height / width - display * height / width / 2)
+    ActionChains(driver).move_to_element_with_offset(viewport, dx, dy).perform()
+    readout = box.find_element("css selector", ".readout")
+    WebDriverWait(driver, 10).until(lambda d: "loading" not in readout.text and "pixel (" in readout.text)
+    text = readout.text
+    x, y = (int(v) for v in re.search(r"pixel \((\d+), (\d+)\)", text).groups())
+    ox, oy = viewport.size["width"] / 2 + dx - 1, viewport.size["height"] / 2 + dy - 1  # inside the border
+    assert abs(x - (ox - tx) / z * width / display) <= 1 and abs(y - (oy - ty) / z * height / display) <= 1
+    for side, step in (("left", "lecture"), ("right", "physical")):
+        values = [float(v) for v in re.search(side + " " + step + r": RGB ([^\s;]+) ([^\s;]+) ([^\s;]+)", text).groups()]
+        exr = np.asarray(mi.Bitmap(str(out / "phong_spheres" / f"{step}.exr")))[y, x]
+        assert np.allclose(values, exr, rtol=6e-3, atol=1e-6), (side, values, exr)
+    box.find_element("css selector", ".zoom-reset").click()
+    assert box.find_element("css selector", ".zoom-level").text == "1\u00d7"
