@@ -64,8 +64,11 @@ def plot_lobes(analyses, stem, log_scale: bool = False, with_cosine: bool = Fals
     """
     first = analyses[0].lobe
     n_panels = len(first.theta_i_deg)
-    fig, axes = plt.subplots(1, n_panels, subplot_kw={"projection": "polar"}, figsize=(4.2 * n_panels, 3.8))
+    # Half-discs: a short figure; room between panels so that one's 90 deg label does not
+    # meet the next one's -90 deg.
+    fig, axes = plt.subplots(1, n_panels, subplot_kw={"projection": "polar"}, figsize=(3.6 * n_panels, 3.0))
     axes = np.atleast_1d(axes)
+    fig.subplots_adjust(wspace=0.35, left=0.04, right=0.98, top=0.80)
     quantity = "f cos(theta_o) [1/sr]" if with_cosine else "f [1/sr]"
     for panel, ax in enumerate(axes):
         values = [_grey((a.lobe.brdf_cos if with_cosine else a.lobe.brdf)[panel]) for a in analyses]
@@ -88,11 +91,15 @@ def plot_lobes(analyses, stem, log_scale: bool = False, with_cosine: bool = Fals
             ticks = np.arange(0, LOG_DECADES + 1, 2)  # every other decade: labels must not overlap
             ax.set_rticks(ticks)
             ax.set_yticklabels([f"{top * 10.0 ** (t - LOG_DECADES):.1g}" for t in ticks], fontsize=7)
+        ax.set_thetagrids(np.arange(-90, 91, 30), [f"{t:d}" for t in np.arange(-90, 91, 30)], fontsize=7)
+        ax.tick_params(axis="y", labelsize=7)
         ax.set_title(f"theta_i = {theta_i:g} deg (dashed: incident)", fontsize=9)
-        ax.set_xlabel("theta_o [deg], + on the mirror side", fontsize=8)
-        ax.set_ylabel(quantity + (" (log)" if log_scale else ""), fontsize=8, labelpad=18)
-    axes[0].legend(loc="upper left", bbox_to_anchor=(0.0, -0.15), fontsize=7)
-    fig.suptitle(f"In-plane lobes: {quantity}, {'log' if log_scale else 'linear'} scale")
+    # one radial label, left of the first panel only (beside each, it ran into the next panel)
+    axes[0].set_ylabel(quantity + (" (log)" if log_scale else ""), fontsize=8, labelpad=22)
+    axes[0].legend(loc="upper left", bbox_to_anchor=(0.0, 0.05), fontsize=7)
+    # the angle's name in the title: under each half-disc it ran into the radial tick labels
+    fig.suptitle(f"In-plane lobes: {quantity}, {'log' if log_scale else 'linear'} scale, against theta_o [deg] "
+                 f"(+ on the mirror side)", y=0.99)
     return save_figure(fig, stem)
 
 
@@ -117,23 +124,28 @@ def plot_albedo(analyses, stem) -> list[Path]:
 def plot_reciprocity(analyses, stem) -> list[Path]:
     """Relative reciprocity error over the outgoing hemisphere, per BSDF (rows) and theta_i (columns)."""
     n_i = len(analyses[0].reciprocity.theta_i_deg)
-    fig, axes = plt.subplots(len(analyses), n_i, subplot_kw={"projection": "polar"}, layout="constrained",
-                             figsize=(3.6 * n_i, 3.6 * len(analyses)), squeeze=False)
+    # BSDFs across, incidence angles down: as wide as the page, never taller than a screen.
+    fig, axes = plt.subplots(n_i, len(analyses), subplot_kw={"projection": "polar"}, layout="constrained",
+                             figsize=(2.4 * len(analyses) + 1.0, 2.5 * n_i), squeeze=False)
     vmax = max(max(a.reciprocity.max_error for a in analyses), 1e-7)
     for row, a in enumerate(analyses):
         rec = a.reciprocity
         phi = np.radians(np.append(rec.phi_o_deg - 0.5 * (rec.phi_o_deg[1] - rec.phi_o_deg[0]), 360.0))
         theta = np.append(rec.theta_o_deg - 0.5 * (rec.theta_o_deg[1] - rec.theta_o_deg[0]), 89.0)
         for col in range(n_i):
-            ax = axes[row, col]
+            ax = axes[col, row]
             mesh = ax.pcolormesh(phi, theta, rec.relative_error[col], vmin=0.0, vmax=vmax, cmap="magma", shading="flat")
             ax.set_title(f"{short_label(a.label)}\ntheta_i = {rec.theta_i_deg[col]:g} deg, "
                          f"max {rec.relative_error[col].max():.1e}",
                          fontsize=7)
-            ax.set_xlabel("phi_o [deg]", fontsize=7)
-            ax.set_ylabel("theta_o [deg]", fontsize=7, labelpad=14)
+            # few ticks: the default eight angle labels and four radii collided at this size
+            # angle labels on the first panel only: beside each, one's 180 met the next one's 0
+            ax.set_xticks(np.radians([0, 90, 180, 270]), ["0", "90", "180", "270"] if row == col == 0 else [])
+            ax.set_yticks([30, 60], ["30", "60"] if row == col == 0 else [])
             ax.tick_params(labelsize=6)
-        fig.colorbar(mesh, ax=axes[row, -1], label="relative error [1]", shrink=0.8)
+            if row == 0:
+                ax.set_ylabel("theta_o [deg] (radius)\nphi_o [deg] (angle)", fontsize=7, labelpad=18)
+    fig.colorbar(mesh, ax=axes, label="relative error [1]", shrink=0.6)  # one scale (vmin, vmax shared)
     fig.suptitle("Reciprocity error |f(wi,wo) - f(wo,wi)| / mean(|f(wi,wo)|, |f(wo,wi)|)")
     return save_figure(fig, stem)
 
@@ -141,7 +153,8 @@ def plot_reciprocity(analyses, stem) -> list[Path]:
 def plot_slices(analyses, stem) -> list[Path]:
     """BRDF Explorer image slices: log10 f over (theta_h, theta_d), one panel per BSDF."""
     count = len(analyses)
-    fig, axes = plt.subplots(1, count, figsize=(4.0 * count, 3.6), squeeze=False)
+    # constrained: the suptitle and the colour bars had overlapped the panel titles
+    fig, axes = plt.subplots(1, count, figsize=(3.4 * count, 3.3), squeeze=False, layout="constrained")
     for ax, a in zip(axes[0], analyses):
         sl = a.slice
         grey = _grey(sl.brdf)
@@ -150,7 +163,7 @@ def plot_slices(analyses, stem) -> list[Path]:
                        extent=(0.0, 90.0, 0.0, 90.0), vmin=np.nanmax(img) - LOG_DECADES, vmax=np.nanmax(img))
         ax.set_xlabel("theta_h [deg]")
         ax.set_ylabel("theta_d [deg]")
-        ax.set_title(f"{a.label}\nphi_d = {sl.phi_d_deg:g} deg", fontsize=8)
+        ax.set_title(f"{short_label(a.label)}\nphi_d = {sl.phi_d_deg:g} deg", fontsize=8)
         fig.colorbar(im, ax=ax, label="log10 f [log10 1/sr]")
     fig.suptitle("Image slice (theta_h, theta_d)")
     return save_figure(fig, stem)
@@ -165,25 +178,28 @@ def _tonemap(radiance: np.ndarray, exposure: float) -> np.ndarray:
 
 
 def plot_spheres(analyses, stem) -> list[Path]:
-    """Lit spheres: columns directional light and constant environment, one row per BSDF.
+    """Lit spheres: rows directional light and constant environment, one column per BSDF
+    (across, so that the figure stays as short as the page whatever the number of BSDFs).
 
     Under the light each image is exposed so that its 99th-percentile radiance maps to white;
     under the environment white is the environment's own radiance 1 (a sphere brighter than
     that creates energy).
     """
-    fig, axes = plt.subplots(len(analyses), 2, figsize=(6.4, 3.4 * len(analyses)), squeeze=False,
+    fig, axes = plt.subplots(2, len(analyses), figsize=(1.9 * len(analyses) + 0.6, 4.4), squeeze=False,
                              layout="constrained")
-    for row, a in enumerate(analyses):
-        for col, (image, what) in enumerate(((a.sphere.directional, "directional light, E = 1"),
+    for col, a in enumerate(analyses):
+        for row, (image, what) in enumerate(((a.sphere.directional, "directional light, E = 1"),
                                              (a.sphere.environment, "constant environment, L = 1"))):
             ax = axes[row, col]
             finite = image[np.isfinite(image)]
-            level = (float(np.percentile(finite, 99)) if finite.size else 1.0) if col == 0 else 1.0
+            level = (float(np.percentile(finite, 99)) if finite.size else 1.0) if row == 0 else 1.0
             ax.imshow(_tonemap(image, 1.0 / max(level, 1e-6)), extent=(-1, 1, -1, 1))
-            ax.set_title(f"{short_label(a.label)}\n{what} (white = {level:.3g} W/(m^2 sr))", fontsize=7)
-            ax.set_xlabel("x [sphere radii]", fontsize=7)
-            ax.set_ylabel("y [sphere radii]", fontsize=7)
-            ax.tick_params(labelsize=6)
+            ax.set_title((f"{short_label(a.label)}\n" if row == 0 else "") + f"white = {level:.3g} W/(m^2 sr)",
+                         fontsize=6)
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if col == 0:
+                ax.set_ylabel(what, fontsize=7)
     fig.suptitle(f"Lit sphere (light towards {tuple(round(c, 2) for c in analyses[0].sphere.light_dir)})", fontsize=9)
     return save_figure(fig, stem)
 
@@ -295,14 +311,14 @@ def plot_exponent_vs_alpha(rows, stem) -> list[Path]:
         ax.set_title(f"{lobe} lobe", fontsize=9)
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7)
-    fig.suptitle("Fitted Phong exponent vs roughness (roughconductor, material none)")
+    fig.suptitle("Fitted Phong exponent vs roughness (roughconductor with reflectance 1: Mitsuba's perfect conductor)")
     return save_figure(fig, stem)
 
 
 def plot_error_bars(rows, stem) -> list[Path]:
     """Relative residual of the fit and of the analytic mapping, per target and lobe (bars)."""
     labels = sorted({r["target"] for r in rows}, key=lambda t: [r["target"] for r in rows].index(t))
-    fig, axes = plt.subplots(2, 1, figsize=(max(8.0, 0.6 * len(labels)), 7.5), sharex=True)
+    fig, axes = plt.subplots(2, 1, figsize=(max(8.0, 0.6 * len(labels)), 5.6), sharex=True)  # shorter than a screen
     x = np.arange(len(labels))
     for ax, lobe in zip(axes, ("blinn", "phong")):
         by_target = {r["target"]: r for r in rows if r["lobe"] == lobe}

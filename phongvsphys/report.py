@@ -31,6 +31,7 @@ strict JSON, with ``null`` and a reason where a figure is undefined.
 from __future__ import annotations
 
 import os
+import shlex
 import shutil
 import subprocess
 import time
@@ -43,7 +44,7 @@ from .catalogue import default_scenes, scene_files  # noqa: F401  (re-exported: 
 from .errors import WriteError, exception_line
 from .report_images import (DELTA_MAP_MAX, EXPOSURE_STOPS, _budget_chart, _display_size, _write_images,
                             magma_gradient)
-from .report_sections import _atlas_section, _brdf_sections
+from .report_sections import _atlas_section, _brdf_sections, describe_residual, stand_in_xml
 from .output import (UNDEFINED, check_output_folder, dumps_strict, foreign_entries, relative_link, staged_folder,
                      strict_json, write_error)
 
@@ -168,6 +169,38 @@ def _printable(path: str) -> str:
     return path.encode("utf-8", "backslashreplace").decode("utf-8")
 
 
+def _shown_path(path: str) -> str:
+    """``path`` as the page shows it: relative to the working folder (from which the page's
+    command line reruns), never a machine's absolute path; its file name where no relative
+    path exists (another drive)."""
+    try:
+        return _printable(os.path.relpath(path))
+    except ValueError:
+        return _printable(os.path.basename(path))
+
+
+def reproducing_command(scenes: list[str], out_dir, settings: dict, variant: str) -> list[str]:
+    """The ``phongvsphys report`` command line that writes this report again: every setting
+    explicit (a default that changes later does not change it), paths relative to the
+    working folder (:func:`_shown_path`). ``settings``: the report's ``settings`` entry."""
+    from .bsdf_spec import _format_value
+
+    argv = ["phongvsphys", "report", *map(_shown_path, scenes), "--out", _shown_path(str(out_dir))]
+    if settings["width"] is not None:  # an exact film size has no CLI option: the Python API's
+        argv += ["--size", str(max(settings["width"], settings["height"]))]
+    elif settings["size"] is not None:
+        argv += ["--size", str(settings["size"])]
+    if settings["spp"] is not None:
+        argv += ["--spp", str(settings["spp"])]
+    argv += ["--seed", str(settings["seed"]), "--variant", variant]
+    for bsdf_id, plugin in sorted((settings.get("stand_ins") or {}).items()):
+        values = ",".join(f"{k}={_format_value(v)}" for k, v in plugin.items() if k != "type")
+        argv += ["--stand-in", f"{bsdf_id}={plugin['type']}" + (f":{values}" if values else "")]
+    if settings.get("strict"):
+        argv.append("--strict")
+    return argv
+
+
 def _scene_name(path: str, taken: set) -> str:
     """A folder name for ``path``'s outputs that no other scene (or page file) has taken."""
     base = _printable(Path(path).stem) or "scene"
@@ -283,9 +316,12 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size
     # present or to come (``make report`` runs analyze and fit into these after a report).
     taken = {"index.html", "report.json", *STATIC_FILES, *OTHER_COMMANDS_FOLDERS} | foreign_entries(out_dir, "report")
     with staged_folder(out_dir, "report", sources=scenes) as staging:
-        data = {"schema": SCHEMA_ID, "facts": run_facts(seed),
-                "settings": {"size": size if width is None else None, "width": width, "height": height,
-                             "spp": spp, "seed": int(seed)},
+        facts = run_facts(seed)
+        asked = {"size": size if width is None else None, "width": width, "height": height, "spp": spp,
+                 "seed": int(seed), "variant": facts["variant"], "stand_ins": stand_ins or None, "strict": strict}
+        argv = reproducing_command(scenes, out_dir, asked, facts["variant"])
+        data = {"schema": SCHEMA_ID, "facts": facts, "settings": asked,
+                "command": {"argv": argv, "line": shlex.join(argv)},
                 "steps": dict(error_budget.STEPS), "scenes": [], "failed": []}
         for path in scenes:
             name = _scene_name(path, taken)
@@ -320,6 +356,8 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size
         env = Environment(loader=PackageLoader("phongvsphys", "templates"),
                           autoescape=select_autoescape(["html", "j2"]))
         html = env.get_template("report.html.j2").render(**data, **data["brdf"], figure=_figure, describe=_describe_parameters,
+                                                         stand_in_xml=stand_in_xml, describe_residual=describe_residual,
+                                                         shown_path=_shown_path,
                                                          exposure_stops=EXPOSURE_STOPS,
                                                          delta_max=DELTA_MAP_MAX, magma=magma_gradient(),
                                                          link=lambda p: relative_link(*Path(p).parts))
