@@ -154,8 +154,13 @@ def plot_slices(analyses, stem) -> list[Path]:
     """BRDF Explorer image slices: log10 f over (theta_h, theta_d), one panel per BSDF."""
     count = len(analyses)
     # constrained: the suptitle and the colour bars had overlapped the panel titles
-    fig, axes = plt.subplots(1, count, figsize=(3.4 * count, 3.3), squeeze=False, layout="constrained")
-    for ax, a in zip(axes[0], analyses):
+    # three across at most: six in a row were too small to read on a page
+    cols = min(count, 3)
+    rows = int(math.ceil(count / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 3.0 * rows), squeeze=False, layout="constrained")
+    for ax in axes.flat[count:]:
+        ax.set_visible(False)
+    for ax, a in zip(axes.flat, analyses):
         sl = a.slice
         grey = _grey(sl.brdf)
         img = np.log10(np.maximum(grey, 1e-6))

@@ -244,3 +244,47 @@ def test_zoom_keeps_whole_pixels_and_the_read_out_gives_both_exr_values(page):
         assert np.allclose(values, exr, rtol=6e-3, atol=1e-6), (side, values, exr)
     box.find_element("css selector", ".zoom-reset").click()
     assert box.find_element("css selector", ".zoom-level").text == "1\u00d7"
+
+
+@pytest.mark.slow
+def test_overview_cells_are_the_chain_figures_and_thumbnails_lead_to_their_scene(page):
+    """Each cell is the step's exposure-matched CIEDE2000 of report.json, white exactly where it
+    is within the scene's noise floor; a thumbnail's link scrolls to that scene's section."""
+    driver, out = page
+    data = json.loads((out / "report.json").read_text())
+    rows = driver.find_elements("css selector", "table.overview tr")[1:]
+    assert len(rows) == len(SCENES)
+    for row, scene in zip(rows, data["scenes"]):
+        cells = row.find_elements("css selector", "td.cell")
+        chain = scene["budget"]["chain"]
+        floor = scene["budget"]["noise_floor"]["ciede2000"]
+        assert len(cells) == len(chain)
+        for cell, record in zip(cells, chain):
+            matched = record["delta"]["ciede2000_matched"]
+            assert cell.text.splitlines()[0] == f"{matched:.1f}", record["step"]
+            white = cell.value_of_css_property("background-color") in ("rgba(255, 255, 255, 1)", "rgb(255, 255, 255)")
+            assert white == (matched <= floor), (record["step"], matched, floor)
+    link = rows[1].find_element("css selector", "td.scene-cell a")
+    assert link.find_element("css selector", "img.thumb").get_property("naturalWidth") > 0
+    link.click()
+    section = driver.find_element("id", "scene-2")
+    assert abs(driver.execute_script("return arguments[0].getBoundingClientRect().top", section)) < 5
+    assert data["scenes"][1]["name"] in section.find_element("css selector", "h2").text
+    driver.execute_script("window.scrollTo(0, 0)")
+
+
+@pytest.mark.slow
+def test_a_filmstrip_frame_compares_its_step_with_the_one_before(page):
+    driver, _ = page
+    section = driver.find_element("id", "scene-1")
+    frames = section.find_elements("css selector", ".filmstrip .frame")
+    assert [f.text.split(". ", 1)[1].replace(" ", "_") for f in frames] == list(
+        json.loads((page[1] / "report.json").read_text())["steps"])
+    driver.execute_script("arguments[0].click()", frames[4])
+    state = compare_state(section.find_element("css selector", ".compare"))
+    assert (state["a"], state["b"]) == (frames[3].text.split(". ", 1)[1].replace(" ", "_"),
+                                        frames[4].text.split(". ", 1)[1].replace(" ", "_"))
+    assert state["under"] == state["a"] and state["over"] == state["b"] and state["map"] == f"{state['b']}.delta.png"
+    from selenium.webdriver.support.ui import Select
+    Select(section.find_element("css selector", ".step-a")).select_by_visible_text("lecture")
+    Select(section.find_element("css selector", ".step-b")).select_by_visible_text("physical")

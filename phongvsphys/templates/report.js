@@ -169,6 +169,17 @@
     [stepA, stepB, exposure].forEach(function (el) { el.addEventListener("change", update); });
     split.addEventListener("input", update);
     q(".swap").addEventListener("click", swap);
+    // The filmstrip above the widget (the section's): a frame compares its step with the one before it.
+    var section = box.closest("section") || document;
+    section.querySelectorAll(".filmstrip .frame").forEach(function (frame) {
+      frame.addEventListener("click", function () {
+        var index = Number(frame.dataset.index);
+        stepA.value = String(Math.max(0, index - 1));
+        stepB.value = String(index);
+        update();
+        box.scrollIntoView({block: "nearest"});
+      });
+    });
     q(".zoom-in").addEventListener("click", function () { zoomTo(view.zoom + 1); });
     q(".zoom-out").addEventListener("click", function () { zoomTo(view.zoom - 1); });
     q(".zoom-reset").addEventListener("click", function () { view.x = view.y = 0; zoomTo(0); });
