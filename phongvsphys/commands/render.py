@@ -1,4 +1,6 @@
-"""``phongvsphys render SCENE --step STEP -o OUT.exr|png``: one step of the error budget's chain."""
+"""``phongvsphys render SCENE --step STEP -o OUT.exr|png``: one step of the error budget's chain,
+optionally exposure-matched to the reference (``--match reference``, as the report's previews)
+and scaled by ``--exposure EV`` stops: a slide image from the command line."""
 
 from __future__ import annotations
 
@@ -122,6 +124,49 @@ def write_step_image(image, path: Path) -> Path:
     return path
 
 
+#: What ``--match`` may take: no exposure match, or the report's (to the physical reference).
+MATCHES = ("none", "reference")
+
+
+def object_pixels(scene: str, size: int | None, spp: int | None, seed: int):
+    """The pixels of ``scene``'s objects (not emitters, not background) at the film of
+    ``size`` / ``spp``: those whose primary rays mostly hit a shape that emits nothing, the
+    rule of the error budget's object mask, here from Mitsuba's own primary rays
+    (:func:`phongvsphys.render.gbuffer.gbuffer`). An (H, W) bool array."""
+    import numpy as np
+
+    from ..render.gbuffer import gbuffer
+    from ..scene_io import open_scene
+
+    source = open_scene(scene, size=size, spp=spp)
+    loaded = source.load()
+    gb = gbuffer(loaded, spp=source.spp, seed=seed)
+    index = np.asarray(gb.shape_index).reshape(gb.height, gb.width, gb.spp)
+    emitting = np.array([s.is_emitter() for s in loaded.shapes()] + [True], dtype=bool)  # a miss: not an object
+    return (~emitting[np.where(index >= 0, index, len(emitting) - 1)]).mean(axis=-1) >= 0.5
+
+
+def exposure_factor(scene: str, step: str, image, match: str, exposure: float, size, spp, seed: int) -> float:
+    """The factor ``render`` scales ``image`` (the step's render) by: ``2**exposure`` times,
+    with ``match == "reference"``, the exposure match to the physical reference over the
+    object pixels (:func:`phongvsphys.metrics.exposure_scale`, as the report's previews).
+    A ``UserError`` where no object pixel is lit in both."""
+    import phongvsphys
+
+    from .. import metrics
+    from ..errors import UserError
+
+    factor = 2.0 ** exposure
+    if match == "reference" and step != "physical":
+        reference = phongvsphys.render_step(scene, "physical", spp=spp, seed=seed, size=size)
+        scale = metrics.exposure_scale(reference, image, object_pixels(scene, size, spp, seed))
+        if scale is None:
+            raise UserError(f"render: --match reference: no object pixel of {scene} is lit in both the {step} "
+                            f"render and the reference; there is no exposure to match")
+        factor *= scale
+    return factor
+
+
 def register(app: typer.Typer) -> None:
     @app.command()
     def render(
@@ -135,6 +180,10 @@ def register(app: typer.Typer) -> None:
         seed: int = typer.Option(0, min=0, max=2**31 - 1, help="Sample seed."),
         variant: Optional[str] = typer.Option(None, help="Mitsuba variant (default: the best available)."),
         force: bool = typer.Option(False, "--force", help="Replace the output file if it exists."),
+        exposure: float = typer.Option(0.0, "--exposure", min=-30.0, max=30.0,
+                                       help="Scale the image by 2^EV (after --match), e.g. 1 doubles it."),
+        match: str = typer.Option("none", "--match", help="'reference': exposure-match the image to the physical "
+                                  "reference over the object pixels, as the report's previews; 'none': as rendered."),
     ):
         """Render one step of the error budget's chain exactly as the report does."""
         import phongvsphys
@@ -143,6 +192,8 @@ def register(app: typer.Typer) -> None:
 
         if step not in STEPS:
             raise ValueError(f"unknown step {step!r}; steps: {', '.join(STEPS)}")
+        if match not in MATCHES:
+            raise ValueError(f"--match must be one of {', '.join(MATCHES)}, got {match!r}")
         image_format(output)
         check_output_file(output, replace=force)  # before the work, not after
         phongvsphys.backend.set_tool_variant(variant)
@@ -151,6 +202,8 @@ def register(app: typer.Typer) -> None:
         film = open_scene(str(scene), size=size, spp=spp)
         check_memory(film.width, film.height, film.spp, step)
         image = phongvsphys.render_step(str(scene), step, spp=spp, seed=seed, size=size)
-        write_step_image(image, output)
-        typer.echo(f"wrote {output} ({image.shape[1]}x{image.shape[0]}, step {step})", err=True)
+        factor = exposure_factor(str(scene), step, image, match, exposure, size, spp, seed)
+        write_step_image(image * factor, output)
+        scaled = f", scaled by {factor:.4g}" if factor != 1.0 else ""
+        typer.echo(f"wrote {output} ({image.shape[1]}x{image.shape[0]}, step {step}{scaled})", err=True)
         return 0
