@@ -15,6 +15,7 @@ import matplotlib
 
 matplotlib.use("Agg")  # files only, no display (and safe in tests / on servers)
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402,F401  (plot_lobes' radial ticks)
 import numpy as np  # noqa: E402
 
 from .microfacet import phong_exponent_from_alpha  # noqa: E402
@@ -91,6 +92,8 @@ def plot_lobes(analyses, stem, log_scale: bool = False, with_cosine: bool = Fals
             ticks = np.arange(0, LOG_DECADES + 1, 2)  # every other decade: labels must not overlap
             ax.set_rticks(ticks)
             ax.set_yticklabels([f"{top * 10.0 ** (t - LOG_DECADES):.1g}" for t in ticks], fontsize=7)
+        if not log_scale:  # three radial labels: the default six ran together along the baseline
+            ax.yaxis.set_major_locator(matplotlib.ticker.MaxNLocator(3))
         ax.set_thetagrids(np.arange(-90, 91, 30), [f"{t:d}" for t in np.arange(-90, 91, 30)], fontsize=7)
         ax.tick_params(axis="y", labelsize=7)
         ax.set_title(f"theta_i = {theta_i:g} deg (dashed: incident)", fontsize=9)
