@@ -115,7 +115,7 @@ def _atlas_section(out_dir: Path, notes: list) -> list:
     try:
         return atlas_section(out_dir, notes)  # a damaged sweep: a note of its own, the others shown
     except (ValueError, OSError) as exc:
-        notes.append(f"the sweeps under {out_dir} could not be read: {_one_line(exc)}")
+        notes.append(f"the sweeps in this report's folder could not be read: {_one_line(exc)}")  # no machine path
         return []
 
 
