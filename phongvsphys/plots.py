@@ -277,20 +277,27 @@ def plot_residual_maps(residuals, stem) -> list[Path]:
     ``residuals``: list of (label, :class:`~phongvsphys.fitting.ResidualMap`).
     """
     count = len(residuals)
-    cols = min(count, 4)
+    # Five across, small panels, axis labels on the outer panels only: a page shows the
+    # figure about 1000 px wide, where 4-across panels with every label ran taller than a screen.
+    cols = min(count, 5)
     rows = int(math.ceil(count / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.5 * rows), squeeze=False, layout="constrained")
+    fig, axes = plt.subplots(rows, cols, figsize=(2.6 * cols, 2.2 * rows), squeeze=False, layout="constrained")
     for ax in axes.ravel()[count:]:
         ax.axis("off")
-    for ax, (label, res) in zip(axes.ravel(), residuals):
+    for k, (ax, (label, res)) in enumerate(zip(axes.ravel(), residuals)):
         share = 100.0 * res.share
         im = ax.imshow(share, origin="lower", aspect="auto", cmap="viridis",
                        extent=(res.theta_h_edges[0], res.theta_h_edges[-1], res.theta_d_edges[0], res.theta_d_edges[-1]))
-        ax.set_xlabel("theta_h [deg]", fontsize=7)
-        ax.set_ylabel("theta_d [deg]", fontsize=7)
-        ax.set_title(short_label(label), fontsize=7)
+        if k // cols == rows - 1 or k + cols >= count:
+            ax.set_xlabel("theta_h [deg]", fontsize=7)
+        if k % cols == 0:
+            ax.set_ylabel("theta_d [deg]", fontsize=7)
+        ax.set_title(short_label(label), fontsize=6)
         ax.tick_params(labelsize=6)
-        fig.colorbar(im, ax=ax, label="share of residual [%]")
+        bar = fig.colorbar(im, ax=ax)
+        bar.ax.tick_params(labelsize=6)
+        if k % cols == cols - 1 or k == count - 1:
+            bar.set_label("share of residual [%]", fontsize=6)
     fig.suptitle("Where the cosine-weighted squared residual of the fit lies")
     return save_figure(fig, stem)
 
@@ -326,7 +333,9 @@ def plot_exponent_vs_alpha(rows, stem) -> list[Path]:
 def plot_error_bars(rows, stem) -> list[Path]:
     """Relative residual of the fit and of the analytic mapping, per target and lobe (bars)."""
     labels = sorted({r["target"] for r in rows}, key=lambda t: [r["target"] for r in rows].index(t))
-    fig, axes = plt.subplots(2, 1, figsize=(max(8.0, 0.6 * len(labels)), 5.6), sharex=True)  # shorter than a screen
+    # Short target names, one y label for both panels, plain tick numbers: the long names
+    # took half the figure and the two panels' y labels ran into each other.
+    fig, axes = plt.subplots(2, 1, figsize=(max(8.0, 0.45 * len(labels)), 5.6), sharex=True, layout="constrained")
     x = np.arange(len(labels))
     for ax, lobe in zip(axes, ("blinn", "phong")):
         by_target = {r["target"]: r for r in rows if r["lobe"] == lobe}
@@ -334,13 +343,16 @@ def plot_error_bars(rows, stem) -> list[Path]:
         ana = [100.0 * by_target[t]["analytic_relative_error"] if t in by_target else np.nan for t in labels]
         ax.bar(x - 0.2, fit, 0.4, label="BRDF-space fit")
         ax.bar(x + 0.2, ana, 0.4, label="analytic mapping")
-        ax.set_ylabel("relative cosine-weighted L2 error [%]")
         ax.set_yscale("log")
+        ax.yaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+        ax.yaxis.set_minor_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+        ax.tick_params(axis="y", which="both", labelsize=7)
         ax.set_title(f"{lobe} lobe", fontsize=9)
         ax.grid(alpha=0.3, axis="y", which="both")
         ax.legend(fontsize=7)
+    fig.supylabel("relative cosine-weighted L2 error [%]", fontsize=9)
     axes[-1].set_xticks(x)
-    axes[-1].set_xticklabels(labels, rotation=60, ha="right", fontsize=7)
+    axes[-1].set_xticklabels([short_label(t) for t in labels], rotation=60, ha="right", fontsize=7)
     axes[-1].set_xlabel("target BSDF")
     return save_figure(fig, stem)
 

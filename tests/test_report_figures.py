@@ -37,3 +37,25 @@ def test_a_figure_of_six_bsdfs_fits_the_page(tmp_path, draw):
     width, height = bitmap.width(), bitmap.height()
     shown = height * min(1.0, PAGE_WIDTH / width)  # the page scales a figure down to its width
     assert shown <= 0.85 * SCREEN_HEIGHT, (draw.__name__, width, height)
+
+
+def fit_inputs(count: int):
+    """``count`` fit-table rows and residual maps of the shape ``fit --all`` draws from."""
+    rng = np.random.default_rng(1)
+    targets = [f"roughconductor(distribution=beckmann,alpha=0.{k + 1},material=Au)" for k in range(count)]
+    rows = [{"target": t, "lobe": lobe, "fit_relative_error": 0.3 + 0.5 * rng.random(),
+             "analytic_relative_error": 0.4 + 0.5 * rng.random()} for t in targets for lobe in ("blinn", "phong")]
+    maps = [(f"{t} [blinn]", SimpleNamespace(share=rng.random((9, 9)), theta_h_edges=np.linspace(0, 90, 10),
+                                             theta_d_edges=np.linspace(0, 90, 10))) for t in targets]
+    return rows, maps
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("which", ["error_bars", "residual_maps"])
+def test_the_fit_figures_of_fifteen_targets_fit_the_page(tmp_path, which):
+    rows, maps = fit_inputs(15)
+    png = (plots.plot_error_bars(rows, tmp_path / "f") if which == "error_bars"
+           else plots.plot_residual_maps(maps, tmp_path / "f"))[0]
+    bitmap = mi.Bitmap(str(png))
+    shown = bitmap.height() * min(1.0, PAGE_WIDTH / bitmap.width())
+    assert shown <= 0.85 * SCREEN_HEIGHT, (which, bitmap.width(), bitmap.height())
