@@ -116,6 +116,9 @@ def test_comparison_controls_change_what_is_shown(page):
     Select(box.find_element("css selector", ".exposure")).select_by_value("2")
     wait_for_images(driver)
     assert "%40%2B2.png" in over.get_attribute("src") and "%40%2B2.png" in under.get_attribute("src")
+    strip = driver.find_elements("css selector", "#scene-1 .filmstrip img")  # the scene's exposure, everywhere in it
+    assert strip and all("%40%2B2.png" in img.get_attribute("src") for img in strip)
+    assert all("%40%2B0.png" in img.get_attribute("src") for img in driver.find_elements("css selector", "#scene-2 .filmstrip img"))
     assert pixels(stack.screenshot_as_png).mean() > before * 1.3
     Select(box.find_element("css selector", ".exposure")).select_by_value("0")
     wait_for_images(driver)

@@ -72,7 +72,7 @@
         delta.style.visibility = "hidden";
         deltaCaption.textContent = "the same step on both sides: no difference to map";
       }
-      box.querySelectorAll("img.fixed").forEach(function (img) {
+      (box.closest("section") || box).querySelectorAll("img.fixed, img.strip").forEach(function (img) {
         var entry = images.filter(function (e) { return e.step === img.dataset.step; })[0];
         if (entry) { img.src = entry.png[exposure.value]; }
       });
