@@ -157,8 +157,8 @@ def exposure_factor(scene: str, step: str, image, match: str, exposure: float, s
     from ..errors import UserError
 
     factor = 2.0 ** exposure
-    if match == "reference" and step != "physical":
-        reference = phongvsphys.render_step(scene, "physical", spp=spp, seed=seed, size=size)
+    if match == "reference" and step != "fresnel":
+        reference = phongvsphys.render_step(scene, "fresnel", spp=spp, seed=seed, size=size)
         scale = metrics.exposure_scale(reference, image, object_pixels(scene, size, spp, seed))
         if scale is None:
             raise UserError(f"render: --match reference: no object pixel of {scene} is lit in both the {step} "
@@ -187,11 +187,12 @@ def register(app: typer.Typer) -> None:
     ):
         """Render one step of the error budget's chain exactly as the report does."""
         import phongvsphys
-        from ..error_budget import STEPS
+        from ..error_budget import STEP_ALIASES, STEPS
         from ..output import check_output_file
 
+        step = STEP_ALIASES.get(step, step)  # "physical": the reference
         if step not in STEPS:
-            raise ValueError(f"unknown step {step!r}; steps: {', '.join(STEPS)}")
+            raise ValueError(f"unknown step {step!r}; steps: {', '.join(STEPS)} (and 'physical', the reference)")
         if match not in MATCHES:
             raise ValueError(f"--match must be one of {', '.join(MATCHES)}, got {match!r}")
         image_format(output)
