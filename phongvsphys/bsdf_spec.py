@@ -151,11 +151,7 @@ def parse_inline(spec: str) -> BSDFSpec:
     plugin: dict = {"type": type_name}
     params: dict = {"type": type_name}
     if rest.strip():
-        for item in rest.split(","):
-            key, eq, value = item.partition("=")
-            key, value = key.strip(), value.strip()
-            if not eq or not key or not value:
-                raise UserError(f"BSDF spec {spec!r}: expected KEY=VALUE, got {item.strip()!r}")
+        for key, value in key_values(spec, rest):
             if key not in allowed:
                 raise UserError(f"BSDF spec {spec!r}: unknown parameter {key!r} for {type_name} "
                                 f"(known: {', '.join(allowed)})")
@@ -233,6 +229,17 @@ def parse_xml(spec: str) -> BSDFSpec:
     label = f"{os.path.splitext(os.path.basename(path))[0]}#{bsdf_id or props.plugin_name()}"
     return BSDFSpec(text=spec, label=label, xml_path=path, xml_id=wanted or bsdf_id or None,
                     params={"type": props.plugin_name()})
+
+
+def key_values(spec: str, rest: str):
+    """The ``(key, value)`` pairs of the ``KEY=VALUE,...`` part ``rest`` of the BSDF argument
+    ``spec`` (stripped); a malformed item raises a one-line :class:`UserError` naming it."""
+    for item in rest.split(","):
+        key, eq, value = item.partition("=")
+        key, value = key.strip(), value.strip()
+        if not eq or not key or not value:
+            raise UserError(f"BSDF spec {spec!r}: expected KEY=VALUE, got {item.strip()!r}")
+        yield key, value
 
 
 def parse_bsdf_spec(spec: str) -> BSDFSpec:

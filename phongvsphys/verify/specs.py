@@ -54,11 +54,7 @@ def parse_spec(spec: str) -> BSDFSpec:
         raise UserError(f"BSDF spec {spec!r}: {type_name!r} is neither a plugin name nor an existing .xml file")
     plugin: dict = {"type": type_name}
     if rest.strip():
-        for item in rest.split(","):
-            key, eq, value = item.partition("=")
-            key, value = key.strip(), value.strip()
-            if not eq or not key or not value:
-                raise UserError(f"BSDF spec {spec!r}: expected KEY=VALUE, got {item.strip()!r}")
+        for key, value in bsdf_spec.key_values(spec, rest):
             if key in plugin:
                 raise UserError(f"BSDF spec {spec!r}: parameter {key!r} given twice")
             plugin[key] = _value(spec, key, value)
