@@ -8,7 +8,9 @@ with a physically based stand-in for every Phong material (the reference):
 step               what it changes (the cause its difference isolates)
 =================  =========================================================================
 ``lecture``        the lecture's equation as written (:class:`~phongvsphys.render.factors.Factors` all off)
-``radiometric``    Lambert's 1/pi, one colour per light, area lights in radiometric units
+``lambert_pi``     Lambert's 1/pi
+``light_colour``   one colour per light
+``area_units``     area lights in radiometric units
 ``inverse_square`` 1/d^2 instead of f_att = 1/(c1 + c2 d + c3 d^2)
 ``normalised_lobe`` the energy-normalised lobe times N.L (and the plugin's energy rescale)
 ``shadows``        the visibility of each light
@@ -36,7 +38,8 @@ excludes zero) and *perceptible* (above a just-noticeable difference), over the 
 block by block, on the objects and per material.
 
 A chain's attribution depends on its order, so the evaluator-side factors also get their
-Shapley values (Shapley 1953): all 2^7 combinations of factors are rendered from one
+Shapley values (Shapley 1953): all 2^7 combinations of the factors (the three unit changes as
+one player, ``radiometric``) are rendered from one
 G-buffer (twice: two seeds), the value of a set S of factors is how much of the mean
 squared CIEDE2000 (noise removed) between the lecture's image and the all-factors image S
 removes, and each factor's share is its marginal contribution averaged over all orders;
@@ -55,14 +58,16 @@ from . import metrics, verdicts
 from .budget_figures import Estimator, chain_records, masks_of, total_record, validate
 from .budget_records import (VALIDATION_STEP, VALIDATION_THRESHOLD, Budget, Masks, MaterialStandIn, Step,  # noqa: F401
                              Validation, describe)
-from .render.factors import Factors
+from .render.factors import RADIOMETRIC, Factors
 from .shapley import shapley_values, shares_with_intervals, shapley_matrix
 
 #: Step name -> what it changes, in chain order.
 STEPS = {
     "lecture": "the lecture's equation as written: raw k_s (V.R)^n, k_a I_a, f_att = 1/(c1 + c2 d + c3 d^2), "
                "no shadows, an area light as a point at its centre, OpenGL's cos^e spot",
-    "radiometric": "Lambert's 1/pi, one colour per light, area lights in radiometric units (L_e A cos)",
+    "lambert_pi": "Lambert's 1/pi in the diffuse term",
+    "light_colour": "one colour per light (no separate specular colour)",
+    "area_units": "area lights in radiometric units (L_e A cos) and emitting surfaces at their radiance",
     "inverse_square": "1/d^2 instead of f_att",
     "normalised_lobe": "the energy-normalised lobe times N.L, one-sided (and the plugin's energy rescale)",
     "shadows": "the visibility of each light",
@@ -74,9 +79,14 @@ STEPS = {
     "microfacet": "path tracing with microfacet stand-ins that keep each material's albedo (the lobe's shape)",
     "fresnel": "path tracing with physically plausible stand-ins (Fresnel): the reference",
 }
-#: Names ``render_step`` also accepts: ``physical`` was the reference's name before Fresnel.
-STEP_ALIASES = {"physical": "fresnel"}
+#: Names ``render_step`` also accepts: ``physical`` was the reference's name before Fresnel,
+#: ``radiometric`` the three unit steps' before they were split.
+STEP_ALIASES = {"physical": "fresnel", "radiometric": "area_units"}
 HACK_STEPS = ("lecture",) + Factors.names()
+#: The Shapley players: the hack's factors, with the three unit changes as one player (their
+#: shares would only split the lecture's units three ways, at 4x the renders).
+PLAYER_FACTORS = {"radiometric": RADIOMETRIC}
+SHAPLEY_PLAYERS = ("radiometric",) + tuple(f for f in Factors.names() if f not in RADIOMETRIC)
 #: The validation's renders take at least this many samples per pixel (see :func:`budget`).
 VALIDATION_SPP = 64
 #: Primary rays per pixel of the Shapley renders, at most (see :func:`budget`).
@@ -192,9 +202,10 @@ def _shapley(renderers, estimator: Estimator, masks: Masks) -> dict:
     (:func:`phongvsphys.verdicts.estimator_terms`), its noise replicates drawn with one set of
     bootstrap weights for all coalitions (so the shares' intervals keep their correlations).
     """
-    players = Factors.names()
+    players = SHAPLEY_PLAYERS
     coalitions, _ = shapley_matrix(players)
-    images = [r.render_combinations(coalitions) for r in renderers]
+    factor_sets = [[f for player in c for f in PLAYER_FACTORS.get(player, (player,))] for c in coalitions]
+    images = [r.render_combinations(factor_sets) for r in renderers]
     full_index = coalitions.index(frozenset(players))
     full = (images[0][full_index], images[1][full_index])
     full_mean = 0.5 * (full[0] + full[1])

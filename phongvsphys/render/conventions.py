@@ -92,14 +92,14 @@ class ChainConvention:
     def _brdf_cos(self, sw, mat, normal, view, to_light):
         """``(diffuse, specular)`` colour factors per unit light colour, times ``N.L``.
 
-        Lecture: ``k_d (N.L)+`` and ``k_s lobe [N.L > 0]``. ``radiometric``: ``k_d/pi``.
+        Lecture: ``k_d (N.L)+`` and ``k_s lobe [N.L > 0]``. ``lambert_pi``: ``k_d/pi``.
         ``normalised_lobe``: ``k_s norm(n) lobe (N.L)+``, zero where ``N.V <= 0``, and both
         reflectances times the energy scale.
         """
         lobe = model.lobe(mat.lobe)
         n_dot_l = dr.dot(normal, to_light)
         cosine = lobe.cosine(normal, to_light, view)
-        diffuse = mat.diffuse * model.lambert(normal, to_light) * sw.pick("radiometric", model.diffuse_brdf(), 1.0)
+        diffuse = mat.diffuse * model.lambert(normal, to_light) * sw.pick("lambert_pi", model.diffuse_brdf(), 1.0)
         raw = dr.select(n_dot_l > 0.0, lobe.brdf(cosine, mat.shininess, normalized=False), 0.0)
         if sw.needed("normalised_lobe"):
             normalised = lobe.brdf(cosine, mat.shininess, normalized=True) * model.lambert(normal, to_light)
@@ -118,7 +118,7 @@ class ChainConvention:
         """One light's (or one area-light sample's) reflected colour under the current factors."""
         diffuse, specular = self._brdf_cos(sw, mat, normal, view, incidence.to_light)
         intensity = _colour(light.intensity)
-        specular_colour = sw.pick("radiometric", intensity, _colour(light.specular))
+        specular_colour = sw.pick("light_colour", intensity, _colour(light.specular))
         colour = intensity * diffuse + specular_colour * specular
         factor = spot * weight * emitter_scale
         if incidence.positional:
@@ -157,7 +157,7 @@ class ChainConvention:
                 uv = uv - dr.floor(uv)
             incidence = light.emission_at(uv.x, uv.y, pairs.position).select(sw.mask("light_shapes"), incidence)
         # Radiometric units: a patch of A/S of a Lambertian emitter has intensity L_e (A/S) cos(theta_e).
-        emitter_scale = sw.pick("radiometric", incidence.emitter_area, 1.0)
+        emitter_scale = sw.pick("area_units", incidence.emitter_area, 1.0)
         visible = (_visible(context.visibility, pairs.position, incidence, pairs.geometric_normal)
                    if sw.needed("shadows") else None)
         term = self._light_term(sw, mat.at(pairs.point_index), light, pairs.normal, pairs.view, incidence, 1.0,
@@ -186,7 +186,7 @@ class ChainConvention:
             occluded = sw.pick("environment", environment_mc, lecture * visible_fraction)
             result = sw.pick("occlusion", occluded, result)
         emission = dr.select(n_dot_v > 0.0, mat.emission, 0.0)
-        return result + sw.pick("radiometric", emission, 0.0)
+        return result + sw.pick("area_units", emission, 0.0)
 
     def finish(self, result):
         return result

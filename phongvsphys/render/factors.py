@@ -6,10 +6,14 @@ share one compiled kernel.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import InitVar, dataclass, field, fields
 
 import drjit as dr
 import mitsuba as mi
+
+
+#: The three changes of units between the lecture's equation and radiometry.
+RADIOMETRIC = ("lambert_pi", "light_colour", "area_units")
 
 
 @dataclass(frozen=True)
@@ -20,9 +24,15 @@ class Factors:
     convention); with every field ``True`` it is what Mitsuba's direct illumination computes
     for the ``phong`` BSDF (the ``"physical"`` convention). Each field changes one thing:
 
-    - ``radiometric``: Lambert's ``1/pi`` in the diffuse term, one colour per light (no separate
-      specular colour), and radiometric light units: an area light (which the lecture treats
-      as a point of intensity ``I = L_e``) becomes an emitter of intensity ``L_e A cos(theta_e)``.
+    - ``lambert_pi``: Lambert's ``1/pi`` in the diffuse term (the BRDF of a Lambertian surface
+      of albedo ``k_d`` is ``k_d / pi``; the lecture's ``k_d (N.L)`` reflects ``pi`` times more).
+    - ``light_colour``: one colour per light: the lecture's (and OpenGL's) separate specular
+      colour of a light is replaced by its intensity.
+    - ``area_units``: radiometric light units: an area light (which the lecture treats as a
+      point of intensity ``I = L_e``) becomes an emitter of intensity ``L_e A cos(theta_e)``,
+      and an emitting surface shows its radiance.
+    ``radiometric`` (a constructor argument, and a name for :meth:`from_names`) stands for the
+    three together.
     - ``inverse_square``: ``1/d^2`` instead of ``f_att = 1/(c1 + c2 d + c3 d^2)`` (area lights:
       instead of no attenuation).
     - ``normalised_lobe``: the energy-normalised lobe (:func:`model.specular_brdf`) times
@@ -41,11 +51,13 @@ class Factors:
 
     ``traced=True`` switches the factors inside the compiled kernel (as opaque values), so
     that every combination of factors reuses one kernel: the error budget's Shapley values
-    render all ``2^7`` combinations. ``False`` (default) decides them in Python, so unused
+    render all combinations. ``False`` (default) decides them in Python, so unused
     terms cost nothing.
     """
 
-    radiometric: bool = False
+    lambert_pi: bool = False
+    light_colour: bool = False
+    area_units: bool = False
     inverse_square: bool = False
     normalised_lobe: bool = False
     shadows: bool = False
@@ -53,6 +65,12 @@ class Factors:
     occlusion: bool = False
     light_shapes: bool = False
     traced: bool = field(default=False, compare=False)
+    radiometric: InitVar[bool | None] = None
+
+    def __post_init__(self, radiometric):
+        if radiometric is not None:  # the three unit changes at once, as before they were split
+            for name in RADIOMETRIC:
+                object.__setattr__(self, name, bool(radiometric))
 
     @classmethod
     def names(cls) -> tuple[str, ...]:
@@ -61,8 +79,9 @@ class Factors:
 
     @classmethod
     def from_names(cls, names, traced: bool = False) -> "Factors":
-        """The factors named in ``names`` on, the others off (a ``ValueError`` names unknown ones)."""
-        names = tuple(names)
+        """The factors named in ``names`` on, the others off (a ``ValueError`` names unknown ones;
+        ``radiometric`` names the three unit changes)."""
+        names = tuple(n for name in names for n in (RADIOMETRIC if name == "radiometric" else (name,)))
         unknown = [n for n in names if n not in cls.names()]
         if unknown:
             raise ValueError(f"unknown factor(s) {unknown}; known: {', '.join(cls.names())}")
