@@ -8,11 +8,8 @@ from __future__ import annotations
 import re
 import textwrap
 
-import numpy as np
-
-from .brdf_fit import PhongFit
-from .params import PhongParams
-from .residual import ResidualMap
+# What reads a fit (drjit, mitsuba, NumPy) is imported where it is used: the CLI imports this
+# module to register ``fit``, and ``phongvsphys -h`` must not pay for them.
 
 
 def _rgb(values) -> str:
@@ -71,6 +68,8 @@ def xml_id(text: str) -> str:
 
 def _row_params(row: dict):
     """The fitted :class:`~phongvsphys.fitting.PhongParams` of a table ``row``."""
+    from .params import PhongParams
+
     return PhongParams(tuple(row["fitted_diffuse"]), tuple(row["fitted_specular"]), row["fitted_exponent"],
                                row["lobe"])
 
@@ -104,6 +103,12 @@ def _to_cache(result: dict) -> tuple[dict, dict]:
 def _from_cache(meta: dict, arrays: dict) -> dict:
     """The inverse of :func:`_to_cache` (without the target BSDF). Raises ``KeyError`` /
     ``TypeError`` / ``ValueError`` for an entry of another layout (the cache's miss)."""
+    import numpy as np
+
+    from .brdf_fit import PhongFit
+    from .params import PhongParams
+    from .residual import ResidualMap
+
     f, row = meta["fit"], meta["row"]
     if not isinstance(row, dict) or "lobe" not in row:
         raise ValueError("not a table row")
@@ -126,6 +131,8 @@ def _starts(starts) -> list:
 
 def _image_fit_from_cache(summary: dict, images: dict) -> tuple[dict, dict]:
     """A cached image fit, checked to hold what :func:`run_image_fit` reads (else a miss)."""
+    import numpy as np
+
     for name in ("reference", "fitted", "brdf_fit", "loss_history"):
         if not isinstance(images[name], np.ndarray):
             raise TypeError(name)
