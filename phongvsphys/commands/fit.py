@@ -141,7 +141,19 @@ def _fit_one_uncached(spec, bsdf, lobe: str, settings, grid, unconstrained: bool
     """:func:`fit_one` without the cache: the fits themselves."""
     from .. import fitting
 
-    fit = fitting.fit_phong(bsdf, lobe, settings, grid)
+    energy = free = None
+    if settings.method == "separable":  # the three fits share their scan
+        from ..fitting.brdf_fit import fit_phong_variants
+
+        fits = fit_phong_variants(bsdf, lobe, settings, grid)
+        fit, energy, free = fits["fit"], fits["energy"], fits["free"] if unconstrained else None
+    else:
+        fit = fitting.fit_phong(bsdf, lobe, settings, grid)
+        if unconstrained:
+            free = fitting.fit_phong(bsdf, lobe, fitting.FitSettings(
+                iterations=settings.iterations, restarts=1, learning_rate=settings.learning_rate,
+                final_lr_fraction=settings.final_lr_fraction, seed=settings.seed, grid=settings.grid,
+                max_reflectance=100.0), grid)
     row = {"target": spec.label, "spec": spec.text, "type": spec.plugin_type,
            "distribution": spec.params.get("distribution", "beckmann") if spec.plugin_type.startswith("rough") else None,
            "alpha": spec.params.get("alpha"), "material": spec.params.get("material", "none")
@@ -149,7 +161,7 @@ def _fit_one_uncached(spec, bsdf, lobe: str, settings, grid, unconstrained: bool
            "lobe": lobe, "fitted_diffuse": list(fit.params.diffuse), "fitted_specular": list(fit.params.specular),
            "fitted_exponent": fit.params.exponent, "fit_error": fit.error,
            "fit_relative_error": fit.relative_error, "fit_conserves_energy": fit.params.conserves_energy,
-           "fit_starts": fit.starts, "fit_seconds": fit.seconds, "xml": fit.params.to_xml()}
+           "fit_starts": fit.starts, "fit_seconds": fit.seconds, "fit_method": settings.method, "xml": fit.params.to_xml()}
     try:
         analytic = fitting.analytic_comparison(bsdf, lobe, grid)
         row.update({"analytic_exponent": analytic.params.exponent, "analytic_lobe": analytic.params.lobe,
@@ -159,15 +171,15 @@ def _fit_one_uncached(spec, bsdf, lobe: str, settings, grid, unconstrained: bool
                     "exponent_ratio_fit_to_analytic": fit.params.exponent / max(analytic.params.exponent, 1e-9)})
     except ValueError as exc:  # a BSDF the mapping does not know
         row.update({"analytic_exponent": None, "analytic_relative_error": None, "analytic_note": str(exc)})
-    if unconstrained:
-        free = fitting.fit_phong(bsdf, lobe, fitting.FitSettings(
-            iterations=settings.iterations, restarts=1, learning_rate=settings.learning_rate,
-            final_lr_fraction=settings.final_lr_fraction, seed=settings.seed, grid=settings.grid,
-            max_reflectance=100.0), grid)
+    if free is not None:
         row.update({"unconstrained_exponent": free.params.exponent,
                     "unconstrained_specular": list(free.params.specular),
                     "unconstrained_diffuse": list(free.params.diffuse),
                     "unconstrained_relative_error": free.relative_error})
+    if energy is not None:  # k_d + k_s <= 1 per channel
+        row.update({"energy_exponent": energy.params.exponent, "energy_diffuse": list(energy.params.diffuse),
+                    "energy_specular": list(energy.params.specular), "energy_relative_error": energy.relative_error,
+                    "energy_xml": energy.params.to_xml()})
     residual = fitting.residual_map(bsdf, fit.params, grid)
     row.update({"residual_regions": residual.regions, "residual_underestimated": residual.underestimated,
                 "residual_peak_half_width_deg": residual.peak_half_width_deg})
@@ -225,11 +237,14 @@ def run_fit_all(out: Path, settings, quick: bool, image_fit: bool, variant: str 
         for lobe in ("blinn", "phong"):
             plots.plot_residual_maps(residuals[lobe], staging / f"residual_maps_{lobe}")
         plots.plot_loss_curves({k: v for k, v in histories.items() if "roughconductor" in k and "[blinn]" in k},
-                               staging / "loss_curves", "BRDF-space fit, best start (blinn lobe, roughconductor targets)")
+                               staging / "loss_curves", "BRDF-space fit, best start (blinn lobe, roughconductor targets)"
+                               if settings.method == "adam" else
+                               "BRDF-space fit: after the scan, after the refinement (blinn lobe, roughconductor targets)")
         seconds = time.perf_counter() - started
         table = {"rows": rows, "image_fit": image_summary, "seconds": seconds, "grid": list(settings.grid),
                  "settings": {"iterations": settings.iterations, "restarts": settings.restarts,
-                              "learning_rate": settings.learning_rate, "seed": settings.seed}}
+                              "learning_rate": settings.learning_rate, "seed": settings.seed,
+                              "method": settings.method}}
         (staging / "fit_table.md").write_text(markdown_table(rows, seconds, image_summary))
         table.update(inputs_key=key, files=sorted(str(p.relative_to(staging)) for p in staging.rglob("*") if p.is_file()))
         write_json_strict(staging / "fit_table.json", table)
@@ -391,6 +406,8 @@ def register(app: typer.Typer) -> None:
         all_targets: bool = typer.Option(False, "--all", help="Fit the built-in targets (rough conductors, metal "
                                                               "presets, rough plastics) and write the table and figures."),
         lobe: str = typer.Option("blinn", "--lobe", help="Lobe to fit: blinn, phong or both."),
+        method: str = typer.Option("separable", "--method", help="separable (exact k for each exponent, a search over "
+                                                                 "n; also the k_d + k_s <= 1 fit) or adam (gradient descent)."),
         iterations: int = typer.Option(150, "--iterations", min=1, max=100_000, help="Adam iterations per start."),
         restarts: int = typer.Option(3, "--restarts", min=1, max=100, help="Number of starts (the best is kept)."),
         learning_rate: float = typer.Option(0.05, "--learning-rate", min=1e-6, max=10.0, help="Initial Adam learning rate."),
@@ -424,7 +441,7 @@ def register(app: typer.Typer) -> None:
         if quick and restarts == 3:
             restarts = 2
         settings = FitSettings(iterations=iterations, restarts=restarts, learning_rate=learning_rate,
-                               seed=seed, grid=grid_size).validate()
+                               seed=seed, grid=grid_size, method=method).validate()
         cache = FitCache(enabled=use_cache)
         if all_targets:
             if xml is not None or json_path is not None or scene is not None:

@@ -2,9 +2,14 @@
 mapping measured the same way.
 
 The parameters (``k_d`` and ``k_s`` per RGB channel, exponent ``n``; one lobe) minimise
-``E^2 / E(0, ref)^2`` of :mod:`.metric` (Ngan et al. 2005) with Dr.Jit's AD through the
-plugin's ``eval`` and ``mi.ad.Adam``, ``n`` in log space, ``0 <= k <= k_max`` by
-projection, from a few starts; the best start is kept.
+``E^2 / E(0, ref)^2`` of :mod:`.metric` (Ngan et al. 2005), by one of two methods
+(:attr:`FitSettings.method`):
+
+- ``"separable"``: variable projection (:mod:`.separable`): for each exponent tried, the
+  exact best ``k`` (the error is quadratic in them), over ``log n`` a scan and zooms. It
+  also fits under ``k_d + k_s <= 1`` per channel (:attr:`FitSettings.energy_conserving`).
+- ``"adam"``: Dr.Jit's AD through the plugin's ``eval`` and ``mi.ad.Adam``, ``n`` in log
+  space, ``0 <= k <= k_max`` by projection, from a few starts; the best start is kept.
 """
 
 from __future__ import annotations
@@ -25,6 +30,10 @@ from .metric import FitGrid, make_grid, ngan_error, ngan_norm, squared_error
 from .params import PhongParams, apply_optimizer, current_params, load_phong, make_optimizer, project
 
 
+#: The fit methods of :attr:`FitSettings.method`.
+METHODS = ("adam", "separable")
+
+
 @dataclass
 class FitSettings:
     """Settings of :func:`fit_phong`.
@@ -35,7 +44,10 @@ class FitSettings:
     geometrically to ``final_lr_fraction`` of it; ``grid`` (n_theta_v, n_theta_l, n_phi_l);
     ``max_reflectance``: ``k_d`` and ``k_s`` are projected onto ``[0, max_reflectance]``
     after each step. 1 is the plugin's domain (Mitsuba's ``rgb`` reflectances must be <= 1);
-    a larger value shows what an unconstrained fit would want.
+    a larger value shows what an unconstrained fit would want. ``method``: ``"adam"`` (the
+    settings above apply) or ``"separable"`` (:mod:`.separable`; iterations, restarts,
+    learning rate and seed do not apply). ``energy_conserving``: fit under ``k_d + k_s <= 1``
+    per channel instead of the box (``"separable"`` only).
     """
 
     iterations: int = 200
@@ -45,6 +57,8 @@ class FitSettings:
     seed: int = 0
     grid: tuple[int, int, int] = (30, 60, 120)
     max_reflectance: float = 1.0
+    method: str = "adam"
+    energy_conserving: bool = False
 
     def validate(self) -> "FitSettings":
         """Raise :class:`UserError` naming a bad setting."""
@@ -58,6 +72,10 @@ class FitSettings:
             raise UserError(f"fit: 'max_reflectance' must be > 0, got {self.max_reflectance}")
         if not 0.0 < self.final_lr_fraction <= 1.0:
             raise UserError(f"fit: 'final_lr_fraction' must be in (0, 1], got {self.final_lr_fraction}")
+        if self.method not in METHODS:
+            raise UserError(f"fit: 'method' must be one of {', '.join(METHODS)}, got {self.method!r}")
+        if self.energy_conserving and self.method != "separable":
+            raise UserError("fit: the energy-conserving fit (k_d + k_s <= 1) needs method 'separable'")
         return self
 
 
@@ -139,7 +157,8 @@ def fit_phong(target_bsdf, lobe: str = "blinn", settings: FitSettings | None = N
 
     Parameters: ``target_bsdf`` a loaded ``mi.BSDF``; ``lobe`` ``"blinn"`` or ``"phong"``;
     ``settings`` (:class:`FitSettings`); ``grid`` (default: from ``settings.grid``);
-    ``starts`` explicit starting points (default: :func:`initial_guesses`, ``settings.restarts`` of them).
+    ``starts`` explicit starting points of ``"adam"`` (default: :func:`initial_guesses`,
+    ``settings.restarts`` of them; ``"separable"`` needs none).
     Deterministic for fixed settings (the grid is fixed, random starts come from ``seed``).
     """
     if lobe not in model.LOBES:
@@ -147,12 +166,9 @@ def fit_phong(target_bsdf, lobe: str = "blinn", settings: FitSettings | None = N
     settings = (settings or FitSettings()).validate()
     grid = grid or make_grid(*settings.grid)
     started = time.perf_counter()
-    target_eval = eval_cosine(target_bsdf, grid.wi, grid.wo)
-    dr.eval(target_eval)
-    zero = dr.zeros(type(target_eval), dr.width(target_eval))
-    norm_sq = float(squared_error(target_eval, zero, grid)[0])
-    if not norm_sq > 0.0:
-        raise UserError("fit: the target BSDF is zero on the whole fit grid (nothing to fit)")
+    target_eval, norm_sq = _target(target_bsdf, grid)
+    if settings.method == "separable":
+        return _fit_separable(target_eval, norm_sq, grid, lobe, settings, started)
     best = None
     records = []
     if starts is None:
@@ -172,6 +188,62 @@ def fit_phong(target_bsdf, lobe: str = "blinn", settings: FitSettings | None = N
     rel, params, history, final_sq = best
     return PhongFit(params, math.sqrt(max(final_sq, 0.0)), rel, math.sqrt(norm_sq), history, records,
                     time.perf_counter() - started)
+
+
+#: The fits :func:`fit_phong_variants` makes: the box ``[0, k_max]``, the energy-conserving
+#: triangle ``k_d + k_s <= 1``, and the box ``[0, FREE_REFLECTANCE]`` (what a fit would want).
+VARIANTS = ("fit", "energy", "free")
+FREE_REFLECTANCE = 100.0
+
+
+def _fit_separable(target_eval, norm_sq: float, grid: FitGrid, lobe: str, settings: FitSettings,
+                   started: float, variants=None) -> PhongFit | dict:
+    """:func:`fit_phong` by variable projection (:mod:`.separable`); the error reported is the
+    plugin's own (its ``eval`` with the fitted values), as for ``"adam"``. ``loss_history``:
+    the relative squared error after the scan and after the refinement. With ``variants``
+    (names of :data:`VARIANTS`): a dict name -> :class:`PhongFit`, sharing the scan."""
+    from .separable import SeparableFit, polygon, search
+
+    regions = {"fit": polygon("energy" if settings.energy_conserving else "box", settings.max_reflectance),
+               "energy": polygon("energy"), "free": polygon("box", FREE_REFLECTANCE)}
+    names = ("fit",) if variants is None else tuple(variants)
+    problem = SeparableFit(target_eval, grid, lobe)
+    found = search(problem, {name: regions[name] for name in names})
+    fits = {}
+    for name in names:
+        result = found[name]
+        params = PhongParams(result["diffuse"], result["specular"], result["exponent"], lobe)
+        final_sq = max(float(squared_error(eval_cosine(load_phong(params), grid.wi, grid.wo), target_eval,
+                                           grid)[0]), 0.0)
+        rel = math.sqrt(final_sq / norm_sq)
+        record = {"method": "separable", "region": name, "exponents_tried": problem.evaluations,
+                  "final_relative_error": rel}
+        fits[name] = PhongFit(params, math.sqrt(final_sq), rel, math.sqrt(norm_sq), result["history"] / norm_sq,
+                              [record], time.perf_counter() - started)
+    return fits["fit"] if variants is None else fits
+
+
+def fit_phong_variants(target_bsdf, lobe: str, settings: FitSettings, grid: FitGrid) -> dict:
+    """The fits of :data:`VARIANTS` of ``target_bsdf`` with ``lobe`` (``settings.method``
+    ``"separable"``), sharing their scan: name -> :class:`PhongFit`. ``"fit"`` is
+    :func:`fit_phong`'s result with ``settings``."""
+    settings = settings.validate()
+    if settings.method != "separable":
+        raise UserError("fit: fit_phong_variants needs method 'separable'")
+    started = time.perf_counter()
+    target_eval, norm_sq = _target(target_bsdf, grid)
+    return _fit_separable(target_eval, norm_sq, grid, lobe, settings, started, VARIANTS)
+
+
+def _target(target_bsdf, grid: FitGrid):
+    """The target's ``eval`` on ``grid`` (evaluated) and its squared size ``E(0, ref)^2``."""
+    target_eval = eval_cosine(target_bsdf, grid.wi, grid.wo)
+    dr.eval(target_eval)
+    zero = dr.zeros(type(target_eval), dr.width(target_eval))
+    norm_sq = float(squared_error(target_eval, zero, grid)[0])
+    if not norm_sq > 0.0:
+        raise UserError("fit: the target BSDF is zero on the whole fit grid (nothing to fit)")
+    return target_eval, norm_sq
 
 
 @dataclass

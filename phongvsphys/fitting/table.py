@@ -23,22 +23,31 @@ def markdown_table(rows: list[dict], seconds: float, image_fit: dict | None) -> 
              "'rel.' = E(fit, target) / E(0, target). k_d, k_s in [0, 1] per channel (the plugin's domain); "
              "'n free' is the exponent when k may exceed 1 (k_s of that fit in brackets). "
              "Residual shares: specular peak at theta_d <= 60 deg / specular peak at theta_d > 60 deg / "
-             "grazing off the peak (view or light > 60 deg) / off-specular.", "",
-             "| target | lobe | k_d | k_s | n fit | n analytic | fit/analytic | n free (k_s) | rel. err fit | "
+             "grazing off the peak (view or light > 60 deg) / off-specular. "
+             "'k_d + k_s <= 1' is the energy-conserving fit (per channel; max(k_d + k_s) of the fit in its own column). "
+             "Which one the stand-ins use: neither; the Phong stand-in of a physical material in the report "
+             "(mapping.phong_stand_in) is the analytic mapping ('n analytic', 'rel. err analytic').", "",
+             "| target | lobe | k_d | k_s | n fit | max k_d+k_s | n analytic | fit/analytic | n free (k_s) | "
+             "k_d + k_s <= 1: k_d, k_s, n | rel. err fit | rel. err k_d + k_s <= 1 | "
              "rel. err analytic | rel. err free | residual spec/spec-grazing/grazing/off | Phong below target |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         ana = r.get("analytic_exponent")
         reg = r["residual_regions"]
         free = r.get("unconstrained_exponent")
+        energy = r.get("energy_exponent")
+        peak = max(d + s for d, s in zip(r["fitted_diffuse"], r["fitted_specular"]))
         lines.append(
             f"| {r['target']} | {r['lobe']} | {_rgb(r['fitted_diffuse'])} | {_rgb(r['fitted_specular'])} | "
-            f"{r['fitted_exponent']:.4g} | {ana:.4g} | {r['exponent_ratio_fit_to_analytic']:.3f} | "
+            f"{r['fitted_exponent']:.4g} | {peak:.3g} | {ana:.4g} | {r['exponent_ratio_fit_to_analytic']:.3f} | "
             if ana is not None else
             f"| {r['target']} | {r['lobe']} | {_rgb(r['fitted_diffuse'])} | {_rgb(r['fitted_specular'])} | "
-            f"{r['fitted_exponent']:.4g} | - | - | ")
+            f"{r['fitted_exponent']:.4g} | {peak:.3g} | - | - | ")
         lines[-1] += (f"{free:.4g} ({_rgb(r['unconstrained_specular'])}) | " if free is not None else "- | ")
+        lines[-1] += (f"{_rgb(r['energy_diffuse'])}, {_rgb(r['energy_specular'])}, {energy:.4g} | "
+                      if energy is not None else "- | ")
         lines[-1] += (f"{r['fit_relative_error']:.4f} | "
+                      + (f"{r['energy_relative_error']:.4f} | " if energy is not None else "- | ")
                       + (f"{r['analytic_relative_error']:.4f} | " if ana is not None else "- | ")
                       + (f"{r['unconstrained_relative_error']:.4f} | " if free is not None else "- | ")
                       + f"{100 * reg['specular']:.0f}% / {100 * reg['specular_grazing']:.0f}% / {100 * reg['grazing']:.0f}% / "
