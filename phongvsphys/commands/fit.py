@@ -33,7 +33,7 @@ from ..errors import UserError, not_a_file
 from ..output import check_output_file, check_output_folder, staged_folder, write_json_strict, write_text_atomic
 from ..progress import progress
 from ..fitting.table import (_from_cache, _image_fit_from_cache, _rgb, _row_params, _to_cache, fit_xml,
-                             markdown_table, xml_id)
+                             markdown_table, table_row, xml_id)
 from .analyze import slug
 
 ALPHAS = (0.05, 0.1, 0.2, 0.3, 0.5)
@@ -98,11 +98,13 @@ def _fit_key(spec, lobe: str, settings, grid, unconstrained: bool) -> str:
 
 
 def _image_fit_settings(quick: bool):
-    """The :class:`~phongvsphys.fitting.ImageFitSettings` of ``fit --all`` (tiny with ``quick``)."""
+    """The :class:`~phongvsphys.fitting.ImageFitSettings` of ``fit --all`` (tiny with ``quick``).
+    It starts from the BRDF-space fit, so 60 iterations reach what 150 from the analytic
+    mapping did (relative RMSE 0.070 against 0.068, noise floor 0.050; a third of the time)."""
     from .. import fitting
 
     return (fitting.ImageFitSettings(resolution=16, spp=4, reference_spp=16, iterations=4) if quick
-            else fitting.ImageFitSettings())
+            else fitting.ImageFitSettings(iterations=60))
 
 
 def _image_fit_key(spec, settings, grid, img_settings) -> str:
@@ -154,35 +156,12 @@ def _fit_one_uncached(spec, bsdf, lobe: str, settings, grid, unconstrained: bool
                 iterations=settings.iterations, restarts=1, learning_rate=settings.learning_rate,
                 final_lr_fraction=settings.final_lr_fraction, seed=settings.seed, grid=settings.grid,
                 max_reflectance=100.0), grid)
-    row = {"target": spec.label, "spec": spec.text, "type": spec.plugin_type,
-           "distribution": spec.params.get("distribution", "beckmann") if spec.plugin_type.startswith("rough") else None,
-           "alpha": spec.params.get("alpha"), "material": spec.params.get("material", "none")
-           if spec.plugin_type == "roughconductor" else None,
-           "lobe": lobe, "fitted_diffuse": list(fit.params.diffuse), "fitted_specular": list(fit.params.specular),
-           "fitted_exponent": fit.params.exponent, "fit_error": fit.error,
-           "fit_relative_error": fit.relative_error, "fit_conserves_energy": fit.params.conserves_energy,
-           "fit_starts": fit.starts, "fit_seconds": fit.seconds, "fit_method": settings.method, "xml": fit.params.to_xml()}
     try:
         analytic = fitting.analytic_comparison(bsdf, lobe, grid)
-        row.update({"analytic_exponent": analytic.params.exponent, "analytic_lobe": analytic.params.lobe,
-                    "analytic_diffuse": list(analytic.params.diffuse),
-                    "analytic_specular": list(analytic.params.specular),
-                    "analytic_relative_error": analytic.relative_error,
-                    "exponent_ratio_fit_to_analytic": fit.params.exponent / max(analytic.params.exponent, 1e-9)})
     except ValueError as exc:  # a BSDF the mapping does not know
-        row.update({"analytic_exponent": None, "analytic_relative_error": None, "analytic_note": str(exc)})
-    if free is not None:
-        row.update({"unconstrained_exponent": free.params.exponent,
-                    "unconstrained_specular": list(free.params.specular),
-                    "unconstrained_diffuse": list(free.params.diffuse),
-                    "unconstrained_relative_error": free.relative_error})
-    if energy is not None:  # k_d + k_s <= 1 per channel
-        row.update({"energy_exponent": energy.params.exponent, "energy_diffuse": list(energy.params.diffuse),
-                    "energy_specular": list(energy.params.specular), "energy_relative_error": energy.relative_error,
-                    "energy_xml": energy.params.to_xml()})
+        analytic = exc
     residual = fitting.residual_map(bsdf, fit.params, grid)
-    row.update({"residual_regions": residual.regions, "residual_underestimated": residual.underestimated,
-                "residual_peak_half_width_deg": residual.peak_half_width_deg})
+    row = table_row(spec, lobe, settings.method, fit, analytic, free, energy, residual)
     return {"row": row, "fit": fit, "residual": residual, "bsdf": bsdf}
 
 
@@ -213,7 +192,8 @@ def run_fit_all(out: Path, settings, quick: bool, image_fit: bool, variant: str 
 
     specs = [bsdf_spec.parse_bsdf_spec(t) for t in ALL_TARGETS]
     phongvsphys.backend.set_tool_variant(variant)
-    from .. import fitting, plots
+    from .. import fitting
+    from ..fitting.figures import FigureWorkers, plain_residual
 
     final_out = check_output_folder(out, "fit")
     started = time.perf_counter()
@@ -224,22 +204,26 @@ def run_fit_all(out: Path, settings, quick: bool, image_fit: bool, variant: str 
         echo(f"{final_out / 'fit_table.json'} and its figures are up to date (same targets, settings and code): "
              f"nothing to do (--no-cache refits)")
         return previous
-    with staged_folder(final_out, "fit") as staging:  # a failed run leaves the previous table as it was
+    # A failed run leaves the previous table as it was; figures are drawn by workers meanwhile.
+    with staged_folder(final_out, "fit") as staging, FigureWorkers(0 if quick else None) as figures:
         rows, residuals, histories = [], {"blinn": [], "phong": []}, {}
         lobe_angles = 61 if quick else 361
         with progress(2 * len(specs) + bool(image_fit), "fit", quiet) as step:
             for spec in specs:
                 _fit_both_lobes(spec, settings, grid, lobe_angles, cache, rows, residuals, histories, staging,
-                                step, echo)
-            image_summary = run_image_fit(staging, quick, settings, grid, echo, cache, step) if image_fit else None
-        plots.plot_exponent_vs_alpha(rows, staging / "exponent_vs_alpha")
-        plots.plot_error_bars(rows, staging / "errors")
+                                step, echo, figures)
+            image_summary = (run_image_fit(staging, quick, settings, grid, echo, cache, step, figures)
+                             if image_fit else None)
+        figures.draw("plot_exponent_vs_alpha", rows, staging / "exponent_vs_alpha")
+        figures.draw("plot_error_bars", rows, staging / "errors")
         for lobe in ("blinn", "phong"):
-            plots.plot_residual_maps(residuals[lobe], staging / f"residual_maps_{lobe}")
-        plots.plot_loss_curves({k: v for k, v in histories.items() if "roughconductor" in k and "[blinn]" in k},
-                               staging / "loss_curves", "BRDF-space fit, best start (blinn lobe, roughconductor targets)"
-                               if settings.method == "adam" else
-                               "BRDF-space fit: after the scan, after the refinement (blinn lobe, roughconductor targets)")
+            figures.draw("plot_residual_maps", [(label, plain_residual(r)) for label, r in residuals[lobe]],
+                         staging / f"residual_maps_{lobe}")
+        figures.draw("plot_loss_curves", {k: v for k, v in histories.items() if "roughconductor" in k and "[blinn]" in k},
+                     staging / "loss_curves", "BRDF-space fit, best start (blinn lobe, roughconductor targets)"
+                     if settings.method == "adam" else
+                     "BRDF-space fit: after the scan, after the refinement (blinn lobe, roughconductor targets)")
+        figures.wait()
         seconds = time.perf_counter() - started
         table = {"rows": rows, "image_fit": image_summary, "seconds": seconds, "grid": list(settings.grid),
                  "settings": {"iterations": settings.iterations, "restarts": settings.restarts,
@@ -254,12 +238,14 @@ def run_fit_all(out: Path, settings, quick: bool, image_fit: bool, variant: str 
 
 
 def _fit_both_lobes(spec, settings, grid, lobe_angles: int, cache, rows: list, residuals: dict, histories: dict,
-                    staging: Path, step, echo) -> None:
+                    staging: Path, step, echo, figures) -> None:
     """``fit --all`` for one target ``spec``: both lobes fitted (or read from ``cache``), their rows
     appended to ``rows``, ``residuals`` and loss ``histories`` collected, the lobe figure
-    (``lobe_angles`` samples) written under ``staging``; ``settings`` and ``grid`` of the
-    fits; ``step`` advances the progress; ``echo`` prints each row."""
-    from .. import analysis, fitting, plots
+    (``lobe_angles`` samples) handed to ``figures`` (:class:`~phongvsphys.fitting.figures.FigureWorkers`)
+    to draw under ``staging``; ``settings`` and ``grid`` of the fits; ``step`` advances the
+    progress; ``echo`` prints each row."""
+    from .. import analysis, fitting
+    from ..fitting.figures import plain_lobe
 
     target_lobe = None
     fitted_lobes = {}
@@ -280,19 +266,23 @@ def _fit_both_lobes(spec, settings, grid, lobe_angles: int, cache, rows: list, r
                                          row["analytic_exponent"], lobe)
             fitted_lobes[f"{lobe} analytic (n={mapped.exponent:.3g})"] = analysis.in_plane_lobe(
                 fitting.load_phong(mapped), n_angles=lobe_angles)
-    plots.plot_fit_lobes(target_lobe, fitted_lobes, staging / "lobes" / f"{len(rows) // 2 - 1:02d}_{slug(spec.label)}",
-                         title=spec.label)
+    figures.draw("plot_fit_lobes", plain_lobe(target_lobe), {k: plain_lobe(v) for k, v in fitted_lobes.items()},
+                 staging / "lobes" / f"{len(rows) // 2 - 1:02d}_{slug(spec.label)}", title=spec.label)
 
 
-def run_image_fit(out: Path, quick: bool, settings, grid, echo=print, cache=None, step=None) -> dict:
+def run_image_fit(out: Path, quick: bool, settings, grid, echo=print, cache=None, step=None, figures=None) -> dict:
     """The image-space fit of :data:`IMAGE_FIT_TARGET` (blinn lobe), compared with its BRDF-space fit.
 
     Parameters: ``out`` folder of its figures; ``quick`` tiny renders; ``settings`` and
     ``grid`` of the BRDF-space fit; ``echo`` where the result line goes; ``cache`` a
-    :class:`~phongvsphys.fitting.cache.FitCache` or ``None``; ``step`` the progress callback.
+    :class:`~phongvsphys.fitting.cache.FitCache` or ``None``; ``step`` the progress callback;
+    ``figures`` a :class:`~phongvsphys.fitting.figures.FigureWorkers` (default: drawn here).
     Returns the summary (JSON-ready).
     """
-    from .. import bsdf_spec, plots
+    from .. import bsdf_spec
+    from ..fitting.figures import FigureWorkers
+
+    figures = figures if figures is not None else FigureWorkers(0)
 
     spec = bsdf_spec.parse_bsdf_spec(IMAGE_FIT_TARGET)
     img_settings = _image_fit_settings(quick)
@@ -304,12 +294,13 @@ def run_image_fit(out: Path, quick: bool, settings, grid, echo=print, cache=None
             cache.put(key, summary, images)
     else:
         summary, images = entry
-    plots.plot_image_fit({"reference (target BSDF)": images["reference"],
-                          f"image-space fit (rel. RMSE {summary['relative_rmse']:.3f})": images["fitted"],
-                          f"BRDF-space fit (rel. RMSE {summary['brdf_fit_relative_rmse']:.3f})": images["brdf_fit"]},
-                         out / "image_fit", title=f"Image-space fit of phong (blinn) to {spec.label}")
-    plots.plot_loss_curves({"image-space fit": images["loss_history"]}, out / "image_fit_loss",
-                           "Image-space fit: relative MSE per iteration (noisy renders)")
+    figures.draw("plot_image_fit", {"reference (target BSDF)": images["reference"],
+                                    f"image-space fit (rel. RMSE {summary['relative_rmse']:.3f})": images["fitted"],
+                                    f"BRDF-space fit (rel. RMSE {summary['brdf_fit_relative_rmse']:.3f})":
+                                        images["brdf_fit"]},
+                 out / "image_fit", title=f"Image-space fit of phong (blinn) to {spec.label}")
+    figures.draw("plot_loss_curves", {"image-space fit": images["loss_history"]}, out / "image_fit_loss",
+                 "Image-space fit: relative MSE per iteration (noisy renders)")
     p = summary["params"]
     echo(f"image-space fit of {spec.label}: k_d = {_rgb(p['diffuse'])}, k_s = {_rgb(p['specular'])}, "
          f"n = {p['exponent']:.4g}, relative RMSE {summary['relative_rmse']:.4f} (BRDF-space fit's parameters: "
@@ -322,16 +313,14 @@ def run_image_fit(out: Path, quick: bool, settings, grid, echo=print, cache=None
 def _image_fit_uncached(spec, settings, grid, img_settings) -> tuple[dict, dict]:
     """The fits of :func:`run_image_fit` themselves: ``(summary, images and loss history)``."""
     from .. import fitting
-    from ..bsdf_reading import phong_equivalent
 
     bsdf = spec.load()
     brdf_fit = fitting.fit_phong(bsdf, "blinn", settings, grid)
-    eq = phong_equivalent(bsdf, "blinn")
-    start = fitting.PhongParams(eq.diffuse, eq.specular, float(eq.exponent), "blinn")
-    result = fitting.image_space_fit(spec.plugin_dict, start, img_settings, brdf_fit.params)
+    # Refined in image space from the BRDF-space fit (where it differs is what the fit shows).
+    result = fitting.image_space_fit(spec.plugin_dict, brdf_fit.params, img_settings, brdf_fit.params)
     summary = dict(result.as_dict(), target=spec.label, settings=(
         f"{img_settings.resolution}x{img_settings.resolution} px, {img_settings.spp} spp per iteration, "
-        f"{img_settings.iterations} iterations, reference {img_settings.reference_spp} spp"))
+        f"{img_settings.iterations} iterations from the BRDF-space fit, reference {img_settings.reference_spp} spp"))
     images = {"reference": result.reference, "fitted": result.fitted, "brdf_fit": result.brdf_fit_image,
               "loss_history": result.loss_history}
     return summary, images

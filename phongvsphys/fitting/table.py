@@ -69,6 +69,43 @@ def markdown_table(rows: list[dict], seconds: float, image_fit: dict | None) -> 
     return "\n".join(lines) + "\n"
 
 
+def table_row(spec, lobe: str, method: str, fit, analytic, free, energy, residual) -> dict:
+    """A row of the fit table (JSON-ready): the target ``spec`` (a
+    :class:`~phongvsphys.bsdf_spec.BSDFSpec`), ``lobe``, the fit ``method``; the fits (``fit``,
+    and ``free`` with k up to 100, ``energy`` with ``k_d + k_s <= 1``, either ``None``) as
+    :class:`~phongvsphys.fitting.PhongFit`; ``analytic`` the mapping's
+    :class:`~phongvsphys.fitting.AnalyticComparison`, or the ``ValueError`` saying it has none;
+    ``residual`` the fit's :class:`~phongvsphys.fitting.ResidualMap`."""
+    row = {"target": spec.label, "spec": spec.text, "type": spec.plugin_type,
+           "distribution": spec.params.get("distribution", "beckmann") if spec.plugin_type.startswith("rough") else None,
+           "alpha": spec.params.get("alpha"), "material": spec.params.get("material", "none")
+           if spec.plugin_type == "roughconductor" else None,
+           "lobe": lobe, "fitted_diffuse": list(fit.params.diffuse), "fitted_specular": list(fit.params.specular),
+           "fitted_exponent": fit.params.exponent, "fit_error": fit.error,
+           "fit_relative_error": fit.relative_error, "fit_conserves_energy": fit.params.conserves_energy,
+           "fit_starts": fit.starts, "fit_seconds": fit.seconds, "fit_method": method, "xml": fit.params.to_xml()}
+    if not isinstance(analytic, ValueError):
+        row.update({"analytic_exponent": analytic.params.exponent, "analytic_lobe": analytic.params.lobe,
+                    "analytic_diffuse": list(analytic.params.diffuse),
+                    "analytic_specular": list(analytic.params.specular),
+                    "analytic_relative_error": analytic.relative_error,
+                    "exponent_ratio_fit_to_analytic": fit.params.exponent / max(analytic.params.exponent, 1e-9)})
+    else:  # a BSDF the mapping does not know
+        row.update({"analytic_exponent": None, "analytic_relative_error": None, "analytic_note": str(analytic)})
+    if free is not None:
+        row.update({"unconstrained_exponent": free.params.exponent,
+                    "unconstrained_specular": list(free.params.specular),
+                    "unconstrained_diffuse": list(free.params.diffuse),
+                    "unconstrained_relative_error": free.relative_error})
+    if energy is not None:  # k_d + k_s <= 1 per channel
+        row.update({"energy_exponent": energy.params.exponent, "energy_diffuse": list(energy.params.diffuse),
+                    "energy_specular": list(energy.params.specular), "energy_relative_error": energy.relative_error,
+                    "energy_xml": energy.params.to_xml()})
+    row.update({"residual_regions": residual.regions, "residual_underestimated": residual.underestimated,
+                "residual_peak_half_width_deg": residual.peak_half_width_deg})
+    return row
+
+
 def xml_id(text: str) -> str:
     """An XML ``id`` made from ``text``: letters, digits and ``_`` only, not starting with a digit."""
     ident = re.sub(r"[^A-Za-z0-9_]+", "_", text).strip("_")[:60] or "fitted"
