@@ -9,7 +9,7 @@ exponent ``n`` Ngan et al.'s squared error ``E^2`` (:mod:`.metric`) is, per RGB 
 quadratic in ``(k_d, k_s)`` whose minimum over a convex polygon of allowed values is exact:
 the unconstrained minimiser if it is allowed, else the best point of an edge. What is left
 is a one-dimensional search over ``log n``: a log-uniform scan of ``[1, EXPONENT_MAX]``, then
-Brent's method around its best point. This is Golub and Pereyra's variable projection ("The
+parabolic interpolation around its best point. This is Golub and Pereyra's variable projection ("The
 differentiation of pseudo-inverses and nonlinear least squares problems whose variables
 separate", SIAM J. Numer. Anal. 10, 1973); it finds the global optimum in ``k`` for every
 ``n`` tried, where a gradient descent from a few starts may stop short of it.
@@ -35,11 +35,13 @@ from .params import EXPONENT_MAX
 #: The allowed reflectances of a fit: a box ``[0, k_max]^2`` or the energy-conserving triangle.
 CONSTRAINTS = ("box", "energy")
 
-#: Exponents of the scan (log-uniform in [1, EXPONENT_MAX]: about a factor 1.45 apart).
-SCAN_POINTS = 32
+#: Exponents of the scan (log-uniform in [1, EXPONENT_MAX]: about a factor 1.65 apart).
+SCAN_POINTS = 24
 
-#: Where the refinement stops: a relative change of n of 0.1%.
-LOG_TOLERANCE = 1e-3
+#: Rounds of parabolic refinement after the scan, and how much closer each round's points lie:
+#: the last round's points are 0.5 / 8^3, a 0.1% change of n, apart.
+REFINEMENTS = 4
+SHRINK = 8.0
 
 #: Exponents summed in one NumPy block (bounds the memory: CHUNK x grid points floats).
 CHUNK = 16
@@ -165,40 +167,56 @@ class SeparableFit:
         return k, np.maximum((q + self.tt).mean(axis=1), 0.0)
 
 
+def _vertex(x, h, y0, y1, y2):
+    """The minimum of the parabola through ``(x - h, y0), (x, y1), (x + h, y2)``, kept within
+    ``[x - h, x + h]`` (``x`` itself where the three points are not convex)."""
+    curvature = y0 - 2.0 * y1 + y2
+    if not curvature > 0.0:
+        return x
+    return x + h * float(np.clip((y0 - y2) / (2.0 * curvature), -1.0, 1.0))
+
+
 def search(problem: SeparableFit, polygons: dict) -> dict:
     """For each allowed region, the exponent (and its reflectances) of least ``E^2``.
 
-    A scan of ``log n`` over ``[0, log EXPONENT_MAX]`` (:data:`SCAN_POINTS`, shared by all
-    regions: only the small quadratic programmes differ), then Brent's method
-    (``scipy.optimize.minimize_scalar``, bounded) between the best scan point's neighbours, to
-    :data:`LOG_TOLERANCE` in ``log n``. Parameter ``polygons``: name -> vertices
+    A scan of ``log n`` over ``[0, log EXPONENT_MAX]`` (:data:`SCAN_POINTS`), then
+    :data:`REFINEMENTS` rounds of successive parabolic interpolation: the vertex of the
+    parabola through the best point and its neighbours, and two points :data:`SHRINK` times
+    closer around it. The lobe's sums of each round are computed once for all regions (only
+    the small quadratic programmes differ). Parameter ``polygons``: name -> vertices
     (:func:`polygon`). Returns name -> ``{"exponent", "diffuse", "specular", "squared_error",
-    "history"}``, ``history`` the least ``E^2`` after the scan and after the refinement.
+    "history"}``, ``history`` the least ``E^2`` after the scan and after each round.
     """
-    from scipy.optimize import minimize_scalar
-
     top = math.log(EXPONENT_MAX)
     logs = np.linspace(0.0, top, SCAN_POINTS)
-    step = logs[1] - logs[0]
     sums = problem.lobe_sums(np.exp(logs))
-    results = {}
-    for name, vertices in polygons.items():
-        k, sq = problem.solve(sums, vertices)
+    names = list(polygons)
+    state = {}
+    for name in names:
+        k, sq = problem.solve(sums, polygons[name])
         i = int(np.argmin(sq))
-        best = (float(logs[i]), k[i], float(sq[i]))
-        history = [best[2]]
-        lo, hi = max(logs[i] - step, 0.0), min(logs[i] + step, top)
-
-        def objective(log_n):
-            return float(problem.solve(problem.lobe_sums([math.exp(log_n)]), vertices)[1][0])
-
-        found = minimize_scalar(objective, bounds=(lo, hi), method="bounded", options={"xatol": LOG_TOLERANCE})
-        if found.fun < best[2]:
-            k_ref, sq_ref = problem.solve(problem.lobe_sums([math.exp(found.x)]), vertices)
-            best = (float(found.x), k_ref[0], float(sq_ref[0]))
-        history.append(best[2])
-        log_n, k_best, sq_best = best
-        results[name] = {"exponent": float(np.float32(math.exp(log_n))), "diffuse": tuple(float(v) for v in k_best[:, 0]),
-                         "specular": tuple(float(v) for v in k_best[:, 1]), "squared_error": sq_best,
-                         "history": np.array(history)}
+        neighbours = (sq[max(i - 1, 0)], sq[i], sq[min(i + 1, logs.size - 1)])
+        h = logs[1] - logs[0]
+        state[name] = {"best": (float(logs[i]), k[i], float(sq[i])), "history": [float(sq[i])],
+                       "centre": _vertex(float(logs[i]), h, *neighbours) if 0 < i < logs.size - 1 else float(logs[i]),
+                       "h": h / SHRINK}
+    for _ in range(REFINEMENTS):
+        points = {name: np.clip(st["centre"] + np.array([-st["h"], 0.0, st["h"]]), 0.0, top)
+                  for name, st in state.items()}
+        all_logs = np.concatenate([points[name] for name in names])
+        ds, ss, st_sums = problem.lobe_sums(np.exp(all_logs))
+        for j, name in enumerate(names):
+            st, part = state[name], slice(3 * j, 3 * j + 3)
+            k, sq = problem.solve((ds[part], ss[part], st_sums[part]), polygons[name])
+            i = int(np.argmin(sq))
+            if sq[i] < st["best"][2]:
+                st["best"] = (float(points[name][i]), k[i], float(sq[i]))
+            st["history"].append(st["best"][2])
+            st["centre"], st["h"] = _vertex(float(points[name][1]), st["h"], *sq), st["h"] / SHRINK
+    results = {}
+    for name, st in state.items():
+        log_n, k, sq = st["best"]
+        results[name] = {"exponent": float(np.float32(math.exp(log_n))), "diffuse": tuple(float(v) for v in k[:, 0]),
+                         "specular": tuple(float(v) for v in k[:, 1]), "squared_error": sq,
+                         "history": np.array(st["history"])}
     return results
