@@ -212,17 +212,18 @@ def run_fit_all(out: Path, settings, quick: bool, image_fit: bool, variant: str 
             for spec in specs:
                 _fit_both_lobes(spec, settings, grid, lobe_angles, cache, rows, residuals, histories, staging,
                                 step, echo, figures)
+            # The table's figures are drawn while the image-space fit runs.
+            figures.draw("plot_exponent_vs_alpha", rows, staging / "exponent_vs_alpha")
+            figures.draw("plot_error_bars", rows, staging / "errors")
+            for lobe in ("blinn", "phong"):
+                figures.draw("plot_residual_maps", [(label, plain_residual(r)) for label, r in residuals[lobe]],
+                             staging / f"residual_maps_{lobe}")
+            figures.draw("plot_loss_curves", {k: v for k, v in histories.items()
+                                              if "roughconductor" in k and "[blinn]" in k}, staging / "loss_curves",
+                         "BRDF-space fit, best start (blinn lobe, roughconductor targets)" if settings.method == "adam"
+                         else "BRDF-space fit: after the scan, after each refinement (blinn lobe, roughconductor targets)")
             image_summary = (run_image_fit(staging, quick, settings, grid, echo, cache, step, figures)
                              if image_fit else None)
-        figures.draw("plot_exponent_vs_alpha", rows, staging / "exponent_vs_alpha")
-        figures.draw("plot_error_bars", rows, staging / "errors")
-        for lobe in ("blinn", "phong"):
-            figures.draw("plot_residual_maps", [(label, plain_residual(r)) for label, r in residuals[lobe]],
-                         staging / f"residual_maps_{lobe}")
-        figures.draw("plot_loss_curves", {k: v for k, v in histories.items() if "roughconductor" in k and "[blinn]" in k},
-                     staging / "loss_curves", "BRDF-space fit, best start (blinn lobe, roughconductor targets)"
-                     if settings.method == "adam" else
-                     "BRDF-space fit: after the scan, after the refinement (blinn lobe, roughconductor targets)")
         figures.wait()
         seconds = time.perf_counter() - started
         table = {"rows": rows, "image_fit": image_summary, "seconds": seconds, "grid": list(settings.grid),
