@@ -38,7 +38,8 @@ from .lobes import (LOBES, BlinnLobe, PhongLobe, SpecularLobe, blinn_normalizati
                     blinn_normalization_approx, lobe, lobe_cosine, phong_normalization, specular_albedo,
                     specular_brdf)
 from .phong_bsdf import ENERGY_TOLERANCE, PhongMixture, energy_scale, specular_sampling_weight  # noqa: F401
-from .terms import (INV_PI, INV_TWO_PI, clamped_power, cosine_power_pdf, diffuse_brdf,  # noqa: F401
+from .terms import (INV_PI, INV_TWO_PI, POWER_BITS, clamped_power, clamped_power_bits, cosine_power_pdf,  # noqa: F401
+                    diffuse_brdf, exponent_bits,
                     distance_attenuation, half_vector, half_vector_jacobian, lambert, opengl_power, phong_lobe,
                     reflect, reflect_about, sample_cosine_power, spot_falloff_mitsuba, spot_falloff_opengl,
                     square_to_disk, square_to_rectangle)

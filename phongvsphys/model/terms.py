@@ -67,6 +67,36 @@ def phong_lobe(view_dir, reflected_dir, exponent):
     return clamped_power(dr.dot(view_dir, reflected_dir), exponent)
 
 
+#: Bits of the integer exponents :func:`clamped_power_bits` takes (exponents 0 .. 255; OpenGL's
+#: shininess is at most 128).
+POWER_BITS = 8
+
+
+def exponent_bits(exponent):
+    """The binary digits of an integer ``exponent`` in ``0 .. 2^POWER_BITS - 1``, lowest first
+    (Python bools), or ``None`` for any other value (then :func:`clamped_power` applies)."""
+    value = float(exponent)
+    if not (value.is_integer() and 0.0 <= value < 2 ** POWER_BITS):
+        return None
+    return tuple(bool((int(value) >> i) & 1) for i in range(POWER_BITS))
+
+
+def clamped_power_bits(cosine, bits):
+    """:func:`clamped_power` for an integer exponent ``n = sum_i bits[i] 2^i`` by binary
+    exponentiation (Knuth, TAOCP vol. 2, 4.6.3): ``POWER_BITS - 1`` squarings and one
+    selected product per bit, about a quarter of the operations of ``dr.power``'s
+    ``exp2(n log2 x)``, with the same float32 relative error (about n ulp). ``bits``: per bit a Dr.Jit ``Bool`` (opaque,
+    so that every such exponent shares one kernel) or a Python bool.
+    """
+    c = dr.clip(cosine, 0.0, 1.0)
+    result, square = 1.0, c
+    for index, bit in enumerate(bits):
+        if index:
+            square = square * square
+        result = result * dr.select(bit, square, 1.0)
+    return dr.select(cosine > 0.0, result, 0.0)
+
+
 def distance_attenuation(distance, c1=1.0, c2=0.0, c3=0.0):
     """The lecture's ``f_att = 1/(c1 + c2 d + c3 d^2)`` (OpenGL: k_c, k_l, k_q).
 

@@ -106,7 +106,9 @@ class ChainConvention:
         n_dot_l = dr.dot(normal, to_light)
         cosine = lobe.cosine(normal, to_light, view)
         diffuse = mat.diffuse * model.lambert(normal, to_light) * sw.pick("radiometric", model.diffuse_brdf(), 1.0)
-        raw = dr.select(n_dot_l > 0.0, lobe.brdf(cosine, mat.shininess, normalized=False), 0.0)
+        raw = lobe.brdf(cosine, mat.shininess, normalized=False) if mat.shininess_bits is None else \
+            model.clamped_power_bits(cosine, mat.shininess_bits)  # the same ((cosine)+)^n, fewer operations
+        raw = dr.select(n_dot_l > 0.0, raw, 0.0)
         if sw.needed("normalised_lobe"):
             normalised = lobe.brdf(cosine, mat.shininess, normalized=True) * model.lambert(normal, to_light)
             one_sided = dr.dot(normal, view) > 0.0

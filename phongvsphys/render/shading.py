@@ -219,6 +219,10 @@ class _MaterialValues:
         self.specular = (mi.Color3f(reflectance["specular"]) if "specular" in reflectance
                          else _colour(material.specular))
         self.shininess = _scalar(material.shininess)
+        # An integer shininess (the lecture's usual case) is raised by binary exponentiation,
+        # its bits opaque: one kernel for all of them (model.clamped_power_bits).
+        bits = model.exponent_bits(material.shininess)
+        self.shininess_bits = None if bits is None else tuple(dr.opaque(mi.Bool, b) for b in bits)
         self.emission = _colour(material.emission)
         self.energy_scale = _scalar(material.energy_scale)
         self.lobe = material.lobe
