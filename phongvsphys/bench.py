@@ -13,7 +13,9 @@
    bytes per point) and writes the same output (12 bytes) with one add per channel and no
    lighting: the memory bound of this machine for this data.
 
-Ratios: ``numpy / evaluator`` (goal >= 50) and ``evaluator / streaming`` (goal <= 1.5).
+Ratios: ``numpy / evaluator`` (goal >= 100) and ``evaluator / streaming`` (goal <= 1.5); the
+evaluator's time has a goal of its own (15 ms for 1 M points x 8 lights), and its kernel's
+operation count (per point, and per point and light) is reported beside it.
 Peak memory: Dr.Jit's allocator watermark, NumPy's traced peak (``tracemalloc``), and the
 process's peak resident set (``getrusage``).
 """
@@ -32,6 +34,10 @@ import numpy as np
 from .errors import UserError
 
 MIB = 1024.0 * 1024.0
+
+#: Goals of the speed issue, for 1 M points x 8 point lights in the lecture convention.
+NUMPY_RATIO_GOAL = 100.0
+EVALUATOR_GOAL_S = 0.015
 
 
 def make_inputs(pixels: int, lights: int, seed: int = 0):
@@ -90,6 +96,7 @@ def _kernel_stats(history):
     jit = [k for k in history if k["type"] == dr.KernelType.JIT]
     return {
         "kernels": len(jit),
+        "operations": sum(k.get("operation_count", 0) for k in jit),
         "compile_s": sum(k.get("codegen_time", 0.0) + k.get("backend_time", 0.0) for k in jit) / 1e3,
         "execution_s": sum(k.get("execution_time", 0.0) for k in history) / 1e3,
         "from_disk_cache": any(k.get("cache_disk", 0) for k in jit),
@@ -156,6 +163,9 @@ def run_benchmark(pixels: int = 1_000_000, lights: int = 8, repeats: int = 5, nu
             "min_s": min(times),
             "kernel_execution_median_s": statistics.median(s["execution_s"] for s in stats),
             "kernels_per_call": stats[-1]["kernels"],
+            # What one point (one SIMD lane) of the call's kernels executes, and per light.
+            "operations_per_point": first_stats[0]["operations"],
+            "operations_per_point_and_light": first_stats[0]["operations"] / lights,
             "recompiled_in_steady_state": any(s["cache_hits"] < s["kernels"] for s in stats),
             "peak_memory_mib": dr.detail.malloc_watermark(backend) / MIB,
         }
@@ -214,7 +224,8 @@ def run_benchmark(pixels: int = 1_000_000, lights: int = 8, repeats: int = 5, nu
             "evaluator_over_streaming_kernel_only": (evaluator["kernel_execution_median_s"]
                                                      / max(streaming["kernel_execution_median_s"], 1e-12)),
         },
-        "goals": {"numpy_over_evaluator_at_least": 50.0, "evaluator_over_streaming_at_most": 1.5},
+        "goals": {"numpy_over_evaluator_at_least": NUMPY_RATIO_GOAL, "evaluator_over_streaming_at_most": 1.5,
+                  "evaluator_median_at_most_s": EVALUATOR_GOAL_S},
         "agreement_max_abs_difference": max_difference,
         "process_peak_rss_mib": {"after_drjit": rss_after_drjit,
                                  "after_numpy": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0},
@@ -231,15 +242,21 @@ def format_report(figures: dict) -> str:
         f"variant {machine['variant']} ({machine['processor']}, drjit threads: {machine['drjit_threads']})",
         f"  evaluator  first call {e['first_call_s'] * 1e3:9.2f} ms (compile {e['compile_s'] * 1e3:.2f} ms"
         f"{', from disk cache' if e['compile_from_disk_cache'] else ''}), "
-        f"steady {e['median_s'] * 1e3:9.3f} ms median (kernels {e['kernel_execution_median_s'] * 1e3:.3f} ms), "
-        f"peak {e['peak_memory_mib']:.2f} MiB",
+        f"steady {e['median_s'] * 1e3:9.3f} ms median (goal <= {figures['goals']['evaluator_median_at_most_s'] * 1e3:g} ms; "
+        f"kernels {e['kernel_execution_median_s'] * 1e3:.3f} ms), peak {e['peak_memory_mib']:.2f} MiB",
+        f"             {e['operations_per_point']} operations per point, {e['operations_per_point_and_light']:.0f} "
+        f"per point and light",
         f"  numpy                steady {n['median_s'] * 1e3:9.3f} ms median, peak traced {n['peak_traced_memory_mib']:.1f} MiB",
         f"  streaming            steady {s['median_s'] * 1e3:9.3f} ms median (kernel {s['kernel_execution_median_s'] * 1e3:.3f} ms), "
         f"{s['bandwidth_gb_s']:.1f} GB/s over {s['bytes'] / 1e6:.1f} MB",
-        f"  numpy / evaluator     {r['numpy_over_evaluator']:8.1f}x   (goal >= 50x)",
+        f"  numpy / evaluator     {r['numpy_over_evaluator']:8.1f}x   (goal >= {figures['goals']['numpy_over_evaluator_at_least']:g}x)",
         f"  evaluator / streaming {r['evaluator_over_streaming']:8.2f}x   (goal <= 1.5x; kernels only: "
         f"{r['evaluator_over_streaming_kernel_only']:.2f}x)",
         f"  max |evaluator - numpy| = {figures['agreement_max_abs_difference']:.2e}; process peak RSS "
         f"{figures['process_peak_rss_mib']['after_numpy']:.0f} MiB",
     ]
+    fit = figures.get("fit_all")
+    if fit is not None:
+        lines.append(f"  fit --all cold        {fit['seconds']:8.1f} s   (goal <= {fit['goal_s']:g} s; {fit['fits']} fits and "
+                     f"the image fit{', --quick' if fit['quick'] else ''}; CPU {fit['cpu_s']:.1f} s with the figure workers)")
     return "\n".join(lines)

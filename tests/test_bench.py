@@ -36,11 +36,11 @@ BENCH_KEYS = {
     "size": {"pixels", "lights", "convention", "repeats"},
     "evaluator": {"first_call_s", "compile_s", "compile_from_disk_cache", "median_s", "min_s",
                   "kernel_execution_median_s", "kernels_per_call", "recompiled_in_steady_state",
-                  "peak_memory_mib"},
+                  "peak_memory_mib", "operations_per_point", "operations_per_point_and_light"},
     "numpy": {"median_s", "min_s", "peak_traced_memory_mib"},
     "streaming": {"median_s", "min_s", "kernel_execution_median_s", "bytes", "bandwidth_gb_s", "peak_memory_mib"},
     "ratios": {"numpy_over_evaluator", "evaluator_over_streaming", "evaluator_over_streaming_kernel_only"},
-    "goals": {"numpy_over_evaluator_at_least", "evaluator_over_streaming_at_most"},
+    "goals": {"numpy_over_evaluator_at_least", "evaluator_over_streaming_at_most", "evaluator_median_at_most_s"},
     "agreement_max_abs_difference": None,
     "process_peak_rss_mib": {"after_drjit", "after_numpy"},
 }
@@ -77,7 +77,7 @@ def test_bench_json_structure_at_a_tiny_size():
     agreement figure is the evaluator-NumPy difference on the same inputs (speed is the
     benchmark's business, not this test's)."""
     result = CliRunner().invoke(_app(), ["bench", "--pixels", "300", "--lights", "2", "--repeats", "2",
-                                         "--numpy-repeats", "1", "--json"])
+                                         "--numpy-repeats", "1", "--no-fit", "--json"])
     assert result.exit_code == 0, result.output
     figures = json.loads(result.output)
     assert set(figures) == set(BENCH_KEYS)
@@ -93,6 +93,9 @@ def test_bench_json_structure_at_a_tiny_size():
     # One fused kernel per call, reused from the cache in the steady state.
     assert evaluator["kernels_per_call"] >= 1 and evaluator["recompiled_in_steady_state"] is False
     assert figures["streaming"]["bytes"] == 300 * 4 * (6 + 3)  # float32: position + normal in, RGB out
+    # The kernel's operations grow with the lights: each adds its own terms.
+    assert evaluator["operations_per_point"] > 0
+    assert evaluator["operations_per_point_and_light"] == pytest.approx(evaluator["operations_per_point"] / 2)
     shaded, reference, _ = _shade_inputs(300, 2)
     assert figures["agreement_max_abs_difference"] == pytest.approx(float(np.abs(shaded - reference).max()),
                                                                     rel=1e-6, abs=1e-12)
@@ -100,9 +103,29 @@ def test_bench_json_structure_at_a_tiny_size():
 
 def test_bench_text_report_names_the_ratios():
     result = CliRunner().invoke(_app(), ["bench", "--pixels", "100", "--lights", "1", "--repeats", "1",
-                                         "--numpy-repeats", "1"])
+                                         "--numpy-repeats", "1", "--no-fit"])
     assert result.exit_code == 0, result.output
     assert "numpy / evaluator" in result.output and "evaluator / streaming" in result.output
+    assert "operations per point" in result.output and "fit --all" not in result.output
+
+
+@pytest.mark.slow
+def test_fit_timing_runs_every_fit_from_an_empty_cache(tmp_path, monkeypatch):
+    """``bench`` times ``fit --all`` (here ``--quick``) from an empty cache: every fit runs
+    (none is read from the user's cache, which stays untouched), and nothing is left behind."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "user-cache"))
+    monkeypatch.chdir(tmp_path)
+    from phongvsphys.commands import fit as fit_command
+
+    calls = []
+    original = fit_command._fit_one_uncached
+    monkeypatch.setattr(fit_command, "_fit_one_uncached", lambda *a, **k: calls.append(1) or original(*a, **k))
+    timing = bench_command.time_fit_all(quick=True)
+    assert timing["fits"] == len(calls) == 2 * len(fit_command.ALL_TARGETS)
+    assert timing["seconds"] > 0.0 and timing["cpu_s"] > 0.0 and timing["goal_s"] == 30.0 and timing["quick"]
+    # Neither the user's fit cache nor an output folder was written (matplotlib keeps its font list there).
+    assert [p.name for p in tmp_path.iterdir()] in ([], ["user-cache"])
+    assert not (tmp_path / "user-cache" / "phongvsphys" / "fits").exists()
 
 
 @pytest.mark.parametrize("name", ["pixels", "lights", "repeats"])

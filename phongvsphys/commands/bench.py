@@ -1,4 +1,5 @@
-"""``phongvsphys bench``: the evaluator's speed against NumPy and the memory bound."""
+"""``phongvsphys bench``: the evaluator's speed against NumPy and the memory bound, and the
+time of ``fit --all`` from an empty cache."""
 
 from __future__ import annotations
 
@@ -6,6 +7,41 @@ import json
 from typing import Optional
 
 import typer
+
+#: The goal of ``fit --all`` from an empty cache (the speed issue), in seconds.
+FIT_GOAL_S = 30.0
+
+
+def time_fit_all(variant: str | None = None, quick: bool = False) -> dict:
+    """``fit --all`` as the CLI runs it (default settings, the image-space fit, every figure),
+    from an empty cache, into a temporary folder that is removed afterwards.
+
+    Parameters: ``variant`` (Mitsuba variant); ``quick`` as ``fit --all --quick``. Returns
+    ``{"seconds", "cpu_s", "goal_s", "fits", "quick"}``: wall time; CPU time of this process
+    and of the figure workers it started (``getrusage``).
+    """
+    import resource
+    import tempfile
+    import time
+    from pathlib import Path
+
+    from ..fitting import FitSettings
+    from ..fitting.cache import FitCache
+    from .fit import run_fit_all
+
+    def cpu() -> float:
+        return sum(r.ru_utime + r.ru_stime for r in (resource.getrusage(resource.RUSAGE_SELF),
+                                                   resource.getrusage(resource.RUSAGE_CHILDREN)))
+
+    settings = FitSettings(iterations=20 if quick else 150, restarts=2 if quick else 3, learning_rate=0.05, seed=0,
+                           grid=(8, 16, 32) if quick else (30, 60, 120), method="separable").validate()
+    with tempfile.TemporaryDirectory(prefix="phongvsphys-bench-fit-") as folder:
+        cache = FitCache(Path(folder) / "cache")  # empty: every fit runs
+        started, cpu_started = time.perf_counter(), cpu()
+        table = run_fit_all(Path(folder) / "fit", settings, quick, True, variant, echo=lambda *a, **k: None,
+                            quiet=True, cache=cache)
+        seconds, cpu_s = time.perf_counter() - started, cpu() - cpu_started
+    return {"seconds": seconds, "cpu_s": cpu_s, "goal_s": FIT_GOAL_S, "fits": len(table["rows"]), "quick": quick}
 
 
 def register(app: typer.Typer) -> None:
@@ -17,12 +53,15 @@ def register(app: typer.Typer) -> None:
         lights: int = typer.Option(8, "--lights", min=1, max=64, help="Point lights."),
         repeats: int = typer.Option(5, "--repeats", min=1, max=1000, help="Timed Dr.Jit calls after the first (median reported)."),
         numpy_repeats: int = typer.Option(2, "--numpy-repeats", min=1, max=100, help="Timed NumPy runs (median reported)."),
+        fit: bool = typer.Option(True, "--fit/--no-fit", help="Also time fit --all from an empty cache (tens of seconds)."),
         variant: Optional[str] = typer.Option(None, "--variant", help="Mitsuba variant (default: best available)."),
         json_output: bool = typer.Option(False, "--json", help="Print the figures as JSON."),
     ) -> None:
-        """Time shade() (lecture convention) against plain NumPy and a streaming kernel; print the ratios."""
+        """Time shade() (lecture convention) against plain NumPy and a streaming kernel, and fit --all; print the ratios."""
         from ..bench import format_report, run_benchmark
 
         figures = run_benchmark(pixels=pixels, lights=lights, repeats=repeats, numpy_repeats=numpy_repeats,
                                 variant=variant)
+        if fit:
+            figures["fit_all"] = time_fit_all(variant)
         typer.echo(json.dumps(figures, indent=2) if json_output else format_report(figures))
