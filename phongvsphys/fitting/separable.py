@@ -128,26 +128,31 @@ class SeparableFit:
         keep = (h > 0.0) & (cosine > 0.0)
         self._log_cosine = np.log(np.clip(cosine[keep], 1e-30, 1.0)).astype(np.float32)
         wh = self.weight[keep] * h[keep]
-        self._whh = (wh * h[keep]).astype(np.float32)
-        self._linear_weights = np.concatenate([(wh * self.diffuse[keep])[:, None], wh[:, None] * self.target[keep]],
-                                              axis=1).astype(np.float32)
+        linear = np.concatenate([(wh * self.diffuse[keep])[:, None], wh[:, None] * self.target[keep]], axis=1)
+        self._weights = {kind: (linear.astype(kind), (wh * h[keep]).astype(kind)) for kind in (np.float32, np.float64)}
 
-    def lobe_sums(self, exponents):
+    def lobe_sums(self, exponents, precise: bool = True):
         """The lobe's sums for each of ``exponents`` (K,): ``(sum w D S_n, sum w S_n^2,
         sum w S_n T_c)`` as float64 arrays (K,), (K,), (K, 3), in NumPy blocks of
-        :data:`CHUNK` exponents over the pairs where the lobe is not zero."""
+        :data:`CHUNK` exponents over the pairs where the lobe is not zero; summed in float32
+        unless ``precise``."""
         exponents = np.asarray(exponents, dtype=np.float64).ravel()
         norm = np.asarray(model.lobe(self.lobe).normalization(mi.Float(exponents)), dtype=np.float64).ravel()
         parts = []
         for start in range(0, exponents.size, CHUNK):
-            # float32 like the plugin (and three times faster than float64 here); the sums'
-            # rounding (about 1e-6 relative) is far below the differences the search sees.
+            # The power in float32 like the plugin (and three times faster than float64 here); the
+            # sums in float64 where ``precise``: E^2 = k.G.k - 2 k.b + t.t cancels to ~0 for a
+            # near-perfect fit, where float32 sums leave E / E(0) at about 1e-3 (enough for the scan).
             power = np.exp(np.outer(exponents[start:start + CHUNK].astype(np.float32), self._log_cosine))
-            linear = power @ self._linear_weights  # (K, 4): sum w h D p, sum w h T_c p
+            kind = np.float64 if precise else np.float32
+            power = power.astype(kind, copy=False)
+            linear_weights, square_weights = self._weights[kind]
+            linear = power @ linear_weights  # (K, 4): sum w h D p, sum w h T_c p
             power *= power
-            parts.append(np.concatenate([linear[:, :1], (power @ self._whh)[:, None], linear[:, 1:]], axis=1))
+            squares = power @ square_weights
+            parts.append(np.concatenate([linear[:, :1], squares[:, None], linear[:, 1:]], axis=1).astype(np.float64))
         self.evaluations += exponents.size
-        table = np.concatenate(parts).astype(np.float64) if parts else np.zeros((0, 5))
+        table = np.concatenate(parts) if parts else np.zeros((0, 5))
         return table[:, 0] * norm, table[:, 1] * norm * norm, table[:, 2:] * norm[:, None]
 
     def solve(self, sums, vertices):
@@ -189,7 +194,7 @@ def search(problem: SeparableFit, polygons: dict) -> dict:
     """
     top = math.log(EXPONENT_MAX)
     logs = np.linspace(0.0, top, SCAN_POINTS)
-    sums = problem.lobe_sums(np.exp(logs))
+    sums = problem.lobe_sums(np.exp(logs), precise=False)
     names = list(polygons)
     state = {}
     for name in names:
