@@ -258,5 +258,6 @@ def format_report(figures: dict) -> str:
     fit = figures.get("fit_all")
     if fit is not None:
         lines.append(f"  fit --all cold        {fit['seconds']:8.1f} s   (goal <= {fit['goal_s']:g} s; {fit['fits']} fits and "
-                     f"the image fit{', --quick' if fit['quick'] else ''}; CPU {fit['cpu_s']:.1f} s with the figure workers)")
+                     f"the image fit{', --quick' if fit['quick'] else ''}; CPU {fit['cpu_s']:.1f} s, of which "
+                     f"{fit['figures_cpu_s']:.1f} s in the figure workers)")
     return "\n".join(lines)

@@ -122,7 +122,7 @@ def test_fit_timing_runs_every_fit_from_an_empty_cache(tmp_path, monkeypatch):
     monkeypatch.setattr(fit_command, "_fit_one_uncached", lambda *a, **k: calls.append(1) or original(*a, **k))
     timing = bench_command.time_fit_all(quick=True)
     assert timing["fits"] == len(calls) == 2 * len(fit_command.ALL_TARGETS)
-    assert timing["seconds"] > 0.0 and timing["cpu_s"] > 0.0 and timing["goal_s"] == 30.0 and timing["quick"]
+    assert timing["seconds"] > 0.0 and timing["cpu_s"] >= timing["figures_cpu_s"] >= 0.0 and timing["goal_s"] == 30.0 and timing["quick"]
     # Neither the user's fit cache nor an output folder was written (matplotlib keeps its font list there).
     assert [p.name for p in tmp_path.iterdir()] in ([], ["user-cache"])
     assert not (tmp_path / "user-cache" / "phongvsphys" / "fits").exists()

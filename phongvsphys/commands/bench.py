@@ -17,8 +17,9 @@ def time_fit_all(variant: str | None = None, quick: bool = False) -> dict:
     from an empty cache, into a temporary folder that is removed afterwards.
 
     Parameters: ``variant`` (Mitsuba variant); ``quick`` as ``fit --all --quick``. Returns
-    ``{"seconds", "cpu_s", "goal_s", "fits", "quick"}``: wall time; CPU time of this process
-    and of the figure workers it started (``getrusage``).
+    ``{"seconds", "cpu_s", "figures_cpu_s", "goal_s", "fits", "quick"}``: wall time; CPU time
+    of this process and of the figure workers it started, and of those workers alone
+    (``getrusage``: the fits and the image fit run here, the figures there; with ``quick`` here too).
     """
     import resource
     import tempfile
@@ -29,19 +30,21 @@ def time_fit_all(variant: str | None = None, quick: bool = False) -> dict:
     from ..fitting.cache import FitCache
     from .fit import run_fit_all
 
-    def cpu() -> float:
-        return sum(r.ru_utime + r.ru_stime for r in (resource.getrusage(resource.RUSAGE_SELF),
-                                                   resource.getrusage(resource.RUSAGE_CHILDREN)))
+    def cpu(who) -> float:
+        usage = resource.getrusage(who)
+        return usage.ru_utime + usage.ru_stime
 
     settings = FitSettings(iterations=20 if quick else 150, restarts=2 if quick else 3, learning_rate=0.05, seed=0,
                            grid=(8, 16, 32) if quick else (30, 60, 120), method="separable").validate()
     with tempfile.TemporaryDirectory(prefix="phongvsphys-bench-fit-") as folder:
         cache = FitCache(Path(folder) / "cache")  # empty: every fit runs
-        started, cpu_started = time.perf_counter(), cpu()
+        started, own, workers = time.perf_counter(), cpu(resource.RUSAGE_SELF), cpu(resource.RUSAGE_CHILDREN)
         table = run_fit_all(Path(folder) / "fit", settings, quick, True, variant, echo=lambda *a, **k: None,
                             quiet=True, cache=cache)
-        seconds, cpu_s = time.perf_counter() - started, cpu() - cpu_started
-    return {"seconds": seconds, "cpu_s": cpu_s, "goal_s": FIT_GOAL_S, "fits": len(table["rows"]), "quick": quick}
+        seconds = time.perf_counter() - started
+        own, workers = cpu(resource.RUSAGE_SELF) - own, cpu(resource.RUSAGE_CHILDREN) - workers
+    return {"seconds": seconds, "cpu_s": own + workers, "figures_cpu_s": workers, "goal_s": FIT_GOAL_S,
+            "fits": len(table["rows"]), "quick": quick}
 
 
 def register(app: typer.Typer) -> None:
