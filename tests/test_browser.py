@@ -95,7 +95,7 @@ def test_comparison_controls_change_what_is_shown(page):
     box = driver.find_element("css selector", ".compare")
     under, over = box.find_element("css selector", "img.under"), box.find_element("css selector", "img.over")
     delta = box.find_element("css selector", "img.delta")
-    assert "lecture%40%2B0.png" in under.get_attribute("src") and "physical%40%2B0.png" in over.get_attribute("src")
+    assert "lecture%40%2B0.png" in under.get_attribute("src") and "fresnel%40%2B0.png" in over.get_attribute("src")
 
     Select(box.find_element("css selector", ".step-b")).select_by_visible_text("shadows")
     assert "shadows%40%2B0.png" in over.get_attribute("src")
@@ -163,7 +163,7 @@ def test_the_map_is_of_the_two_selected_steps_and_changes_with_either_select(pag
     names = [s["name"] for s in steps]
     chain = json.loads((out / "report.json").read_text())["scenes"][0]["budget"]["chain"]
     seen = set()
-    for a, b in [("lecture", "physical"), ("lecture", "shadows"), ("occlusion", "shadows"), ("occlusion", "indirect"),
+    for a, b in [("lecture", "fresnel"), ("lecture", "shadows"), ("occlusion", "shadows"), ("occlusion", "indirect"),
                  ("indirect", "light_shapes")]:
         Select(box.find_element("css selector", ".step-a")).select_by_visible_text(a)
         Select(box.find_element("css selector", ".step-b")).select_by_visible_text(b)
@@ -183,7 +183,7 @@ def test_the_map_is_of_the_two_selected_steps_and_changes_with_either_select(pag
     state = compare_state(box)
     assert not state["map_shown"] and "same step" in state["map_caption"]
     Select(box.find_element("css selector", ".step-a")).select_by_visible_text("lecture")
-    Select(box.find_element("css selector", ".step-b")).select_by_visible_text("physical")
+    Select(box.find_element("css selector", ".step-b")).select_by_visible_text("fresnel")
 
 
 @pytest.mark.slow
@@ -207,7 +207,7 @@ def test_swapping_never_contradicts_the_selects_or_captions(page):
         assert state["under"] == state["a"] and state["over"] == state["b"], (action, state)
         assert state["caption"].startswith(f"left: {state['a']}, right: {state['b']} "), (action, state)
     Select(box.find_element("css selector", ".step-a")).select_by_visible_text("lecture")
-    Select(box.find_element("css selector", ".step-b")).select_by_visible_text("physical")
+    Select(box.find_element("css selector", ".step-b")).select_by_visible_text("fresnel")
 
 
 @pytest.mark.slow
@@ -241,7 +241,7 @@ def test_zoom_keeps_whole_pixels_and_the_read_out_gives_both_exr_values(page):
     x, y = (int(v) for v in re.search(r"pixel \((\d+), (\d+)\)", text).groups())
     ox, oy = viewport.size["width"] / 2 + dx - 1, viewport.size["height"] / 2 + dy - 1  # inside the border
     assert abs(x - (ox - tx) / z * width / display) <= 1 and abs(y - (oy - ty) / z * height / display) <= 1
-    for side, step in (("left", "lecture"), ("right", "physical")):
+    for side, step in (("left", "lecture"), ("right", "fresnel")):
         values = [float(v) for v in re.search(side + " " + step + r": RGB ([^\s;]+) ([^\s;]+) ([^\s;]+)", text).groups()]
         exr = np.asarray(mi.Bitmap(str(out / "phong_spheres" / f"{step}.exr")))[y, x]
         assert np.allclose(values, exr, rtol=6e-3, atol=1e-6), (side, values, exr)
@@ -290,4 +290,4 @@ def test_a_filmstrip_frame_compares_its_step_with_the_one_before(page):
     assert state["under"] == state["a"] and state["over"] == state["b"] and state["map"] == f"{state['b']}.delta.png"
     from selenium.webdriver.support.ui import Select
     Select(section.find_element("css selector", ".step-a")).select_by_visible_text("lecture")
-    Select(section.find_element("css selector", ".step-b")).select_by_visible_text("physical")
+    Select(section.find_element("css selector", ".step-b")).select_by_visible_text("fresnel")
