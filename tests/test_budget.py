@@ -106,8 +106,11 @@ def test_convex_diffuse_unshadowed_scene_under_a_point_light_changes_nothing_aft
         # Nothing to interreflect and the hack is exact: noise only, so not resolved.
         assert not chain[name]["resolved"], (name, chain[name]["estimate"], chain[name]["low"])
     # The units do change it: 1/pi alone divides the diffuse term by pi (exposure scale pi).
-    assert chain["radiometric"]["delta"]["mean_ratio"] == pytest.approx(1.0 / math.pi, rel=1e-4)
-    assert chain["radiometric"]["resolved"] and chain["radiometric"]["perceptible"]
+    assert chain["lambert_pi"]["delta"]["mean_ratio"] == pytest.approx(1.0 / math.pi, rel=1e-4)
+    assert chain["lambert_pi"]["resolved"] and chain["lambert_pi"]["perceptible"]
+    # A point light has no separate specular colour here and is no area light: nothing changes.
+    for name in ("light_colour", "area_units"):
+        np.testing.assert_array_equal(steps[name], steps[HACK_STEPS[HACK_STEPS.index(name) - 1]])
 
 
 def test_render_step_gives_the_budgets_own_image_of_a_step():

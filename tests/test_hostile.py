@@ -177,7 +177,7 @@ def test_item3_scene_named_like_nested_output_keeps_it(tmp_path):
         assert data["scenes"][0]["name"] == "analyze-2"
         assert snapshot(out / "analyze") == analyze_before
     manifest = output.read_manifest(out)
-    assert manifest["kind"] == "report" and "analyze-2/physical.exr" in manifest["entries"]
+    assert manifest["kind"] == "report" and "analyze-2/fresnel.exr" in manifest["entries"]
     assert not any(e.startswith("analyze/") or e == "analyze" for e in manifest["entries"])
     # the nested output's own command may replace it, and the report is kept
     nested_output(out / "analyze", "analyze", {"summary.json": '{"new": 1}'})

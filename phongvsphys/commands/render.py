@@ -156,10 +156,18 @@ def exposure_factor(scene: str, step: str, image, match: str, exposure: float, s
     from .. import metrics
     from ..errors import UserError
 
+    from ..error_budget import MASK_SEED, MASK_SPP, _seeds
+
     factor = 2.0 ** exposure
     if match == "reference" and step != "fresnel":
-        reference = phongvsphys.render_step(scene, "fresnel", spp=spp, seed=seed, size=size)
-        scale = metrics.exposure_scale(reference, image, object_pixels(scene, size, spp, seed))
+        # As the budget matches: the two seeds' mean of both images, over the budget's own
+        # (seed-independent) object pixels.
+        def mean_of(name, first=None):
+            renders = [first if first is not None and s == seed else
+                       phongvsphys.render_step(scene, name, spp=spp, seed=s, size=size) for s in _seeds(seed)]
+            return 0.5 * (renders[0] + renders[1])
+        reference = mean_of("fresnel")
+        scale = metrics.exposure_scale(reference, mean_of(step, image), object_pixels(scene, size, MASK_SPP, MASK_SEED))
         if scale is None:
             raise UserError(f"render: --match reference: no object pixel of {scene} is lit in both the {step} "
                             f"render and the reference; there is no exposure to match")
