@@ -7,7 +7,7 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from mitsuba.chi2 import BSDFAdapter, ChiSquareTest, SphericalDomain
+from mitsuba.chi2 import BSDFAdapter, ChiSquareTest
 
 from phongvsphys import analysis, model
 
@@ -40,23 +40,8 @@ def random_directions(n, seed, lower=False):
 # chi2: sample() is distributed as pdf() says
 # --------------------------------------------------------------------------------------
 
-class EquatorialSphericalDomain(SphericalDomain):
-    """Mitsuba's (cos theta, phi) sphere domain with its pole along +y instead of +z.
-
-    In the plane of incidence (y = 0) every reflected lobe then sits on the domain's
-    equator, where cells are square; at the usual pole (+z) a lobe of n = 1000 at normal
-    incidence would fall inside one row of cells and the pdf integration would be coarse.
-    """
-
-    @staticmethod
-    def _swap_yz(v):
-        return mi.Vector3f(v.x, v.z, v.y)
-
-    def map_forward(self, p):
-        return self._swap_yz(super().map_forward(p))
-
-    def map_backward(self, p):
-        return super().map_backward(self._swap_yz(p))
+# The bench's domain: pole along +y, so that reflected lobes sit on its equator.
+from phongvsphys.verify.chi2 import EquatorialSphericalDomain  # noqa: E402
 
 
 CHI2_CASES = [(lobe, n, theta, mix)
