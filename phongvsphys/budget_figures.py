@@ -120,17 +120,23 @@ def chain_records(steps, masks: Masks, estimator: Estimator, validation: Validat
     ``raw`` and ``matched`` estimates (:meth:`Estimator.distance`) with ``estimate``, ``low``,
     ``high``, ``resolved`` and ``perceptible`` from the raw one. The validation step's
     ``resolved`` is the validation's verdict (its test is the stronger one)."""
-    reference = steps[-1].image
+    # Each step's image (the seeds' mean) made once, so that its Lab is converted once at each
+    # white (metrics.LabCache) for every comparison it enters.
+    images = [step.image for step in steps]
+    reference = images[-1]
+    labs = metrics.LabCache()
+    others = {f"material:{k}": v for k, v in masks.materials.items()}  # subsets of the objects
     records = []
-    for previous, current in zip(steps[:-1], steps[1:]):
-        others = {f"material:{k}": v for k, v in masks.materials.items()}  # subsets of the objects
-        delta = metrics.masked_figures(previous.image, current.image, masks.objects, other_masks=others)
+    for index, (previous, current) in enumerate(zip(steps[:-1], steps[1:])):
+        before, after = images[index], images[index + 1]
+        delta = metrics.masked_figures(before, after, masks.objects, other_masks=others, labs=labs)
         split = delta.pop("masks")
-        to_reference = metrics.masked_figures(reference, current.image, masks.objects, exposure_match=False,
-                                              with_flip=False)
+        to_reference = metrics.masked_figures(reference, after, masks.objects, exposure_match=False,
+                                              with_flip=False, labs=labs)
         per_material = {k.split(":", 1)[1]: v for k, v in split.items() if k.startswith("material:")}
-        background = metrics.masked_figures(previous.image, current.image, masks.background, exposure_match=False,
-                                            with_flip=False)
+        # The background's white is its own (Lab over the background), so not a reduction of the objects' map.
+        background = metrics.masked_figures(before, after, masks.background, exposure_match=False,
+                                            with_flip=False, labs=labs)
         raw = estimator.distance(previous.renders, current.renders)
         matched = estimator.distance(previous.renders, current.renders, exposure_match=True)
         record = {"step": current.name, "previous": previous.name, "changes": current.changes,

@@ -5,8 +5,9 @@ function returns a per-pixel map and a scalar summary, so the report can show bo
 
 - FLIP: Andersson et al., "FLIP: A Difference Evaluator for Alternating Images", HPG 2020,
   and its HDR extension (2021), through NVIDIA's ``flip_evaluator`` package.
-- CIEDE2000: Sharma, Wu & Dalal, "The CIEDE2000 color-difference formula", 2005, through
-  colour-science (linear sRGB -> XYZ -> CIE Lab, D65).
+- CIEDE2000: Sharma, Wu & Dalal, "The CIEDE2000 color-difference formula", 2005, on CIE Lab
+  (linear sRGB -> XYZ -> Lab, D65) with colour-science's matrix and formula, vectorised here
+  (:func:`lab`, :func:`ciede2000_lab`) so that each image is converted once (:class:`LabCache`).
 - Relative error: ``|test - ref| / ref`` averaged over the pixels the reference lights.
 """
 
@@ -16,6 +17,12 @@ import os
 from dataclasses import dataclass
 
 import numpy as np
+
+
+def _clean(image) -> bool:
+    """Whether ``image`` is already what :func:`_check_pair` returns: (H, W, 3) float32, finite, >= 0."""
+    return (isinstance(image, np.ndarray) and image.dtype == np.float32 and image.ndim == 3
+            and image.shape[2] == 3 and bool(np.all(np.isfinite(image))) and bool(image.min(initial=0.0) >= 0.0))
 
 
 def _check_pair(reference: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -82,21 +89,100 @@ def flip(reference: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, float]:
     return error_map, float(mean)
 
 
-def _lab(rgb: np.ndarray, white_luminance: float) -> np.ndarray:
-    import colour
+#: Linear sRGB -> CIE XYZ (IEC 61966-2-1 primaries, D65): colour-science's
+#: ``colour.models.RGB_COLOURSPACE_sRGB.matrix_RGB_to_XYZ``, which ``colour.RGB_to_XYZ(rgb,
+#: "sRGB")`` applies (tests/test_metrics_lab.py checks the two agree). A constant, so that the
+#: budget does not import colour-science (3 s: its package imports its plotting).
+SRGB_TO_XYZ = np.array([[0.4124, 0.3576, 0.1805],
+                        [0.2126, 0.7152, 0.0722],
+                        [0.0193, 0.1192, 0.9505]])
+#: CIE Lab's reference white: D65 (CIE 1931 2 degree observer, xy = 0.3127, 0.3290) at Y = 1,
+#: colour-science's default for ``colour.XYZ_to_Lab``.
+D65_XYZ = np.array([0.3127 / 0.3290, 1.0, (1.0 - 0.3127 - 0.3290) / 0.3290])
+_LAB_EPSILON, _LAB_KAPPA = 216.0 / 24389.0, 24389.0 / 27.0  # CIE 15:2004, as colour-science
 
-    xyz = colour.RGB_to_XYZ(rgb / white_luminance, "sRGB", apply_cctf_decoding=False)
-    return colour.XYZ_to_Lab(xyz)
+
+def lab(rgb, white_luminance: float) -> np.ndarray:
+    """CIE 1976 L*a*b* (CIE 15:2004, D65 white) of linear-sRGB colours ``rgb`` (..., 3) divided
+    by the luminance ``white_luminance``: ``colour.XYZ_to_Lab(colour.RGB_to_XYZ(rgb / white,
+    "sRGB"))`` in one vectorised pass (float64). Negative values are allowed (the cube root's
+    linear branch takes them, as in colour-science)."""
+    xyz = np.asarray(rgb, dtype=np.float64) @ (SRGB_TO_XYZ.T / (float(white_luminance) * D65_XYZ))
+    f = np.where(xyz > _LAB_EPSILON, np.cbrt(xyz), (_LAB_KAPPA * xyz + 16.0) / 116.0)
+    out = np.empty_like(f)
+    out[..., 0] = 116.0 * f[..., 1] - 16.0
+    out[..., 1] = 500.0 * (f[..., 0] - f[..., 1])
+    out[..., 2] = 200.0 * (f[..., 1] - f[..., 2])
+    return out
+
+
+def _hue(b, a):
+    """Hue angle in degrees, 0..360, 0 where the colour is achromatic (Sharma et al. 2005, eq. 4)."""
+    return np.where((b == 0) & (a == 0), 0.0, np.degrees(np.arctan2(b, a)) % 360.0)
+
+
+def ciede2000_lab(lab_1, lab_2) -> np.ndarray:
+    """Per-colour CIEDE2000 (Sharma, Wu & Dalal, "The CIEDE2000 color-difference formula:
+    implementation notes, supplementary test data, and mathematical observations", 2005,
+    eqs. 1-22, k_L = k_C = k_H = 1) of Lab arrays (..., 3): the formula of colour-science's
+    ``delta_E_CIE2000``, branch for branch, without its per-call domain handling."""
+    lab_1, lab_2 = np.asarray(lab_1, dtype=np.float64), np.asarray(lab_2, dtype=np.float64)
+    l_1, a_1, b_1 = lab_1[..., 0], lab_1[..., 1], lab_1[..., 2]
+    l_2, a_2, b_2 = lab_2[..., 0], lab_2[..., 1], lab_2[..., 2]
+    c_bar_7 = (0.5 * (np.hypot(a_1, b_1) + np.hypot(a_2, b_2))) ** 7
+    g = 1.5 - 0.5 * np.sqrt(c_bar_7 / (c_bar_7 + 25.0 ** 7))  # 1 + G
+    a_1, a_2 = g * a_1, g * a_2
+    c_1, c_2 = np.hypot(a_1, b_1), np.hypot(a_2, b_2)
+    h_1, h_2 = _hue(b_1, a_1), _hue(b_2, a_2)
+    chroma_product = c_1 * c_2
+    achromatic = chroma_product == 0
+    dh = h_2 - h_1
+    dh = np.where(achromatic, 0.0, np.where(dh > 180.0, dh - 360.0, np.where(dh < -180.0, dh + 360.0, dh)))
+    delta_hue = 2.0 * np.sqrt(chroma_product) * np.sin(np.radians(0.5 * dh))
+    h_sum = h_1 + h_2
+    far = np.fabs(h_1 - h_2) > 180.0
+    h_bar = np.where(achromatic, h_sum,
+                     np.where(far, np.where(h_sum < 360.0, 0.5 * h_sum + 180.0, 0.5 * h_sum - 180.0), 0.5 * h_sum))
+    h_rad = np.radians(h_bar)
+    t = (1.0 - 0.17 * np.cos(h_rad - np.radians(30.0)) + 0.24 * np.cos(2.0 * h_rad)
+         + 0.32 * np.cos(3.0 * h_rad + np.radians(6.0)) - 0.20 * np.cos(4.0 * h_rad - np.radians(63.0)))
+    delta_theta = 30.0 * np.exp(-np.square((h_bar - 275.0) / 25.0))
+    c_bar_p = 0.5 * (c_1 + c_2)
+    c_bar_p_7 = c_bar_p ** 7
+    r_c = 2.0 * np.sqrt(c_bar_p_7 / (c_bar_p_7 + 25.0 ** 7))
+    l_bar_2 = np.square(0.5 * (l_1 + l_2) - 50.0)
+    s_l = 1.0 + 0.015 * l_bar_2 / np.sqrt(20.0 + l_bar_2)
+    s_c = 1.0 + 0.045 * c_bar_p
+    s_h = 1.0 + 0.015 * c_bar_p * t
+    r_t = -np.sin(np.radians(2.0 * delta_theta)) * r_c
+    dl, dc, dhue = (l_2 - l_1) / s_l, (c_2 - c_1) / s_c, delta_hue / s_h
+    return np.sqrt(dl * dl + dc * dc + dhue * dhue + r_t * dc * dhue)
+
+
+class LabCache:
+    """Lab of each image computed once (:func:`lab`): ``of(image, white)`` converts an array the
+    first time it is asked for at that white and returns the same Lab after. Keyed by the
+    array's identity, which it keeps alive; for images that do not change in place."""
+
+    def __init__(self):
+        self._labs: dict = {}
+
+    def of(self, image, white: float) -> np.ndarray:
+        key = (id(image), float(white))
+        if key not in self._labs:
+            self._labs[key] = (image, lab(image, white))
+        return self._labs[key][1]
+
+
+def _lab(rgb: np.ndarray, white_luminance: float) -> np.ndarray:
+    return lab(rgb, white_luminance)
 
 
 def ciede2000_of(reference, test, white: float) -> np.ndarray:
     """Per-pixel CIEDE2000 (Sharma, Wu & Dalal 2005) of linear-sRGB colours ``reference`` and
     ``test`` (arrays (..., 3), negative values allowed), both divided by the luminance
     ``white`` (Lab's reference white, D65)."""
-    import colour
-
-    return np.asarray(colour.delta_E(_lab(np.asarray(reference), white), _lab(np.asarray(test), white),
-                                     method="CIE 2000"))
+    return ciede2000_lab(lab(reference, white), lab(test, white))
 
 
 def ciede2000(reference: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, float]:
@@ -106,14 +192,11 @@ def ciede2000(reference: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, floa
     (so a few hot highlight pixels do not set the exposure) and clip nothing, letting
     brighter-than-white pixels have L* > 100 as colour-science computes it.
     """
-    import colour
-
     reference, test = _check_pair(reference, test)
     luminance = _luminance(reference)
     white = float(np.percentile(luminance, 99.0))
     white = white if white > 0 else 1.0
-    delta = colour.delta_E(_lab(reference, white), _lab(test, white), method="CIE 2000")
-    delta = np.asarray(delta, dtype=np.float32)
+    delta = np.asarray(ciede2000_of(reference, test, white), dtype=np.float32)
     return delta, float(delta.mean())
 
 
@@ -197,8 +280,7 @@ def lab_squared_error(reference: np.ndarray, test: np.ndarray, mask: np.ndarray,
 
 def lab_squared_errors(reference: np.ndarray, tests, mask: np.ndarray, white: float) -> list:
     """:func:`lab_squared_error` of each image of ``tests`` against ``reference`` (parameters
-    as there), with one colour-science conversion for all of them: its per-call overhead
-    (~1 ms) was most of the 128 Shapley comparisons' time."""
+    as there), with one Lab conversion for all of them."""
     tests = list(tests)
     if not mask.any():
         return [0.0] * len(tests)
@@ -216,19 +298,20 @@ def reference_white(reference: np.ndarray, mask: np.ndarray) -> float:
     return white if white > 0 else 1.0
 
 
-def _pair_maps(reference, test, white, with_flip: bool, mask=None):
-    """Per-pixel FLIP (or ``None``), CIEDE2000 and relative-error maps, and the lit pixels.
+def _pair_maps(reference, test, white, with_flip: bool, mask=None, labs: "LabCache | None" = None):
+    """Per-pixel FLIP (or ``None``), CIEDE2000 and relative-error maps, and the lit pixels: one
+    full-frame comparison, which every mask's figure reduces (:func:`_summary`).
 
     For FLIP the test image outside ``mask`` is the reference's: FLIP filters over a
-    neighbourhood, and a difference in the background must not bleed into object pixels."""
-    import colour
-
+    neighbourhood, and a difference in the background must not bleed into object pixels.
+    ``labs``: a :class:`LabCache` that holds (or will hold) the Lab of either image at ``white``."""
     if with_flip:
         composite = test if mask is None else np.where(mask[..., None], test, reference)
         flip_map = flip(reference, composite)[0]
     else:
         flip_map = None
-    delta = np.asarray(colour.delta_E(_lab(reference, white), _lab(test, white), method="CIE 2000"))
+    labs = labs if labs is not None else LabCache()
+    delta = ciede2000_lab(labs.of(reference, white), labs.of(test, white))
     ref_mean = reference.mean(axis=2)
     lit = ref_mean > 1e-3 * max(float(ref_mean.max()), 1e-30)
     relative = np.zeros_like(ref_mean)
@@ -245,7 +328,7 @@ def _summary(maps, mask) -> dict:
 
 
 def masked_figures(reference: np.ndarray, test: np.ndarray, mask: np.ndarray, exposure_match: bool = True,
-                   with_flip: bool = True, other_masks: dict | None = None) -> dict:
+                   with_flip: bool = True, other_masks: dict | None = None, labs: "LabCache | None" = None) -> dict:
     """HDR-FLIP, CIEDE2000 and relative error of ``test`` against ``reference`` over ``mask``.
 
     FLIP is computed on the whole frame, with the test's pixels outside the mask replaced by
@@ -257,11 +340,14 @@ def masked_figures(reference: np.ndarray, test: np.ndarray, mask: np.ndarray, ex
     ``_matched``). ``with_flip=False`` leaves FLIP out (``None``; it is the slowest figure).
     ``other_masks`` (name -> mask): the raw figures over each, from the same maps, under the
     key ``"masks"``. An undefined figure (empty mask, black reference) is ``None``, never NaN.
+    ``labs``: a :class:`LabCache` shared by the calls that compare the same (finite,
+    non-negative float32) arrays, so that each image's Lab is computed once.
     """
-    reference, test = _check_pair(reference, test)
+    if labs is None or not (_clean(reference) and _clean(test)):  # clean ones stay the cache's keys
+        reference, test = _check_pair(reference, test)
     mask = np.asarray(mask, dtype=bool)
     white = reference_white(reference, mask)
-    maps = _pair_maps(reference, test, white, with_flip, mask)
+    maps = _pair_maps(reference, test, white, with_flip, mask, labs)
     result = _summary(maps, mask)
     ref_sum = float(reference[mask].sum()) if mask.any() else 0.0
     test_sum = float(test[mask].sum()) if mask.any() else 0.0
@@ -269,7 +355,7 @@ def masked_figures(reference: np.ndarray, test: np.ndarray, mask: np.ndarray, ex
     if exposure_match:
         scale = exposure_scale(reference, test, mask)
         result["exposure_scale"] = scale
-        matched = (_summary(_pair_maps(reference, test * scale, white, with_flip, mask), mask) if scale is not None
+        matched = (_summary(_pair_maps(reference, test * scale, white, with_flip, mask, labs), mask) if scale is not None
                    else {"flip": None, "ciede2000": None, "relative_error": None})
         result.update({f"{k}_matched": v for k, v in matched.items()})
     if other_masks:

@@ -132,11 +132,21 @@ class LectureRenderer:
         return image.reshape(gb.height, gb.width, 3)
 
 
+    #: Shading lanes (rays x combinations) per kernel launch of :meth:`render_combinations`, at
+    #: most: it bounds the memory of a launch (tens of bytes per lane in the kernel's
+    #: intermediates), so that 128 combinations at 256 x 256 x 16 rays (134 M lanes) stay in a few
+    #: hundred MB; fewer lanes would only add launches.
+    MAX_LANES = 1 << 22
+
     def render_combinations(self, combinations, monte_carlo: bool = True) -> list:
-        """One image per combination of factors (each a collection of factor names), all
-        shaded in one kernel per material: the G-buffer is replicated once per combination and
-        each copy carries its own flags (:class:`~phongvsphys.render.factors.FactorLanes`). Copies of
-        a ray draw the same random numbers in every combination (common random numbers)."""
+        """One image per combination of factors (each a collection of factor names), shaded in
+        a few kernels per material: the G-buffer's rays are replicated once per combination and
+        each copy carries its own flags (:class:`~phongvsphys.render.factors.FactorLanes`), at
+        most :attr:`MAX_LANES` copies per launch. Copies of a ray draw the same random numbers in
+        every combination (common random numbers: they are keyed by the ray, not the lane). Each
+        copy's radiance is added straight into its pixel (box filter, the mean of the pixel's
+        ``spp`` consecutive rays), so no per-ray buffer of all combinations is ever held, and the
+        images come back to NumPy in one conversion."""
         import drjit as dr
         import mitsuba as mi
 
@@ -149,11 +159,16 @@ class LectureRenderer:
             return []
         gb = self.gbuffer
         total = dr.width(gb.shape_index)
+        pixels = total // gb.spp
         groups = self._groups(Factors(traced=True))
         table = {name: mi.Bool([getattr(c, name) for c in combinations]) for name in Factors.names()}
         mc_seed = (self.seed * 7919 + 104729) if monte_carlo else None
+        inv_spp = 1.0 / gb.spp
 
-        radiance = dr.zeros(mi.Color3f, total * count)
+        # Emitters seen directly are the same in every combination: one pixel image of them.
+        emitted = mi.Color3f(gb.emitted) * gb.weight
+        emitted = [dr.block_sum(emitted[c], gb.spp) * inv_spp for c in range(3)]
+        image = dr.zeros(mi.Float, count * pixels * 3)
         for group, (material, textures, shape_indices) in enumerate(groups):  # a loop over materials, not rays
             mask = dr.zeros(mi.Bool, total)
             for i in shape_indices:
@@ -162,24 +177,29 @@ class LectureRenderer:
             width = dr.width(rays)
             if width == 0:
                 continue
-            lane = dr.arange(mi.UInt32, width * count)
-            combination = lane // dr.opaque(mi.UInt32, width)
-            ray = dr.gather(mi.UInt32, rays, lane - combination * dr.opaque(mi.UInt32, width))
-            lanes = FactorLanes({n: dr.gather(mi.Bool, f, combination) for n, f in table.items()}, ray)
-            colour = shade(dr.gather(mi.Point3f, gb.position, ray), dr.gather(mi.Vector3f, gb.normal, ray),
-                           dr.gather(mi.Point3f, gb.eye, ray), material, self.lights,
-                           convention=Factors(traced=True), visibility=self.visibility,
-                           geometric_normal=dr.gather(mi.Vector3f, gb.geometric_normal, ray),
-                           seed=None if mc_seed is None else mc_seed + 31 * group, env_samples=self.env_samples,
-                           environment=self.environment, lanes=lanes, reflectance=self._reflectance(textures, ray))
-            dr.scatter(radiance, mi.Color3f(colour), combination * dr.opaque(mi.UInt32, total) + ray)
-        ray_of_lane = dr.arange(mi.UInt32, total * count) % dr.opaque(mi.UInt32, total)
-        emitted = dr.gather(mi.Color3f, gb.emitted, ray_of_lane)
-        weight = dr.gather(mi.Color3f, gb.weight, ray_of_lane)
-        radiance = (radiance + emitted) * weight
-        channels = [dr.block_sum(radiance[c], gb.spp) * (1.0 / gb.spp) for c in range(3)]
-        images = np.stack([np.asarray(c, dtype=np.float32) for c in channels], axis=-1)
-        return list(images.reshape(count, gb.height, gb.width, 3))
+            per_launch = max(1, self.MAX_LANES // width)
+            for first in range(0, count, per_launch):
+                chunk = min(per_launch, count - first)
+                lane = dr.arange(mi.UInt32, width * chunk)
+                combination = lane // dr.opaque(mi.UInt32, width)
+                ray = dr.gather(mi.UInt32, rays, lane - combination * dr.opaque(mi.UInt32, width))
+                combination += dr.opaque(mi.UInt32, first)
+                lanes = FactorLanes({n: dr.gather(mi.Bool, f, combination) for n, f in table.items()}, ray)
+                colour = shade(dr.gather(mi.Point3f, gb.position, ray), dr.gather(mi.Vector3f, gb.normal, ray),
+                               dr.gather(mi.Point3f, gb.eye, ray), material, self.lights,
+                               convention=Factors(traced=True), visibility=self.visibility,
+                               geometric_normal=dr.gather(mi.Vector3f, gb.geometric_normal, ray),
+                               seed=None if mc_seed is None else mc_seed + 31 * group, env_samples=self.env_samples,
+                               environment=self.environment, lanes=lanes,
+                               reflectance=self._reflectance(textures, ray))
+                colour = mi.Color3f(colour) * dr.gather(mi.Color3f, gb.weight, ray) * inv_spp
+                target = (combination * dr.opaque(mi.UInt32, pixels) + ray // dr.opaque(mi.UInt32, gb.spp)) * 3
+                for c in range(3):
+                    dr.scatter_reduce(dr.ReduceOp.Add, image, colour[c], target + c)
+                dr.eval(image)
+        images = np.asarray(image, dtype=np.float32).reshape(count, gb.height, gb.width, 3)
+        images += np.stack([np.asarray(c, dtype=np.float32) for c in emitted], axis=-1).reshape(gb.height, gb.width, 3)
+        return list(images)
 
 
 def render_hack(scene, convention="lecture", shadows: bool = False, spp: int = 1, seed: int = 0,

@@ -1,0 +1,86 @@
+"""The budget's own Lab and CIEDE2000 (:func:`phongvsphys.metrics.lab`,
+:func:`phongvsphys.metrics.ciede2000_lab`) against colour-science, their oracle, and Sharma,
+Wu & Dalal's published test data; the Lab cache and the chunked hack renders change no figure."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from phongvsphys import metrics
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.slow
+def test_the_srgb_matrix_and_white_are_colour_sciences():
+    colour = pytest.importorskip("colour")
+    np.testing.assert_array_equal(metrics.SRGB_TO_XYZ, colour.models.RGB_COLOURSPACE_sRGB.matrix_RGB_to_XYZ)
+    white = colour.xyY_to_XYZ(colour.xy_to_xyY(colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]))
+    np.testing.assert_allclose(metrics.D65_XYZ, white, rtol=1e-15)
+
+
+@pytest.mark.slow
+def test_lab_is_colour_sciences_rgb_to_xyz_to_lab_with_negative_and_bright_colours():
+    colour = pytest.importorskip("colour")
+    rng = np.random.default_rng(3)
+    rgb = np.concatenate([rng.uniform(-0.05, 3.0, (500, 3)), np.zeros((1, 3)), rng.uniform(0, 1e-4, (20, 3))])
+    expected = colour.XYZ_to_Lab(colour.RGB_to_XYZ(rgb / 0.7, "sRGB", apply_cctf_decoding=False))
+    np.testing.assert_allclose(metrics.lab(rgb, 0.7), expected, rtol=1e-12, atol=1e-10)
+
+
+@pytest.mark.slow
+def test_ciede2000_lab_is_colour_sciences_formula_branch_for_branch():
+    """Random Lab pairs, achromatic ones and hue pairs across 0/360 degrees (every branch of
+    Sharma et al.'s eqs. 10 and 14)."""
+    colour = pytest.importorskip("colour")
+    rng = np.random.default_rng(5)
+    first = np.column_stack([rng.uniform(0, 120, 2000), rng.uniform(-100, 100, 2000), rng.uniform(-100, 100, 2000)])
+    second = first + rng.normal(0, 5, first.shape) * rng.uniform(0, 4, (2000, 1))
+    first[:50, 1:] = 0.0  # achromatic
+    second[50:100, 1], second[50:100, 2], first[50:100, 2] = 10.0, -0.5, 0.5  # hues either side of 0
+    np.testing.assert_allclose(metrics.ciede2000_lab(first, second),
+                               colour.delta_E(first, second, method="CIE 2000"), rtol=1e-12, atol=1e-12)
+
+
+def test_ciede2000_lab_gives_every_one_of_sharmas_published_values():
+    """All 34 pairs of Sharma, Wu & Dalal 2005, Table 1 (values rounded to 1e-4), on Lab directly."""
+    from test_report import SHARMA_2005
+
+    table = np.array(SHARMA_2005)
+    np.testing.assert_allclose(metrics.ciede2000_lab(table[:, 0:3], table[:, 3:6]), table[:, 6], atol=5e-5)
+
+
+def test_masked_figures_with_a_shared_lab_cache_are_the_figures_without_one():
+    rng = np.random.default_rng(7)
+    reference = rng.uniform(0.0, 2.0, (24, 20, 3)).astype(np.float32)
+    test = (reference * rng.uniform(0.5, 1.5, reference.shape)).astype(np.float32)
+    mask = np.zeros((24, 20), dtype=bool)
+    mask[4:20, 3:17] = True
+    labs = metrics.LabCache()
+    for _ in range(2):  # the second call reads every Lab from the cache
+        cached = metrics.masked_figures(reference, test, mask, with_flip=False, labs=labs,
+                                        other_masks={"half": mask & (np.arange(20) < 10)})
+    plain = metrics.masked_figures(reference, test, mask, with_flip=False, other_masks={"half": mask & (np.arange(20) < 10)})
+    assert cached == plain
+
+
+@pytest.mark.slow
+def test_chunked_hack_renders_are_the_one_launch_renders():
+    """render_combinations' launches hold at most MAX_LANES lanes; splitting the combinations
+    over many launches changes no pixel beyond float32 summation order (the random numbers are
+    keyed by the ray, not the lane)."""
+    import phongvsphys
+    from phongvsphys.error_budget import HACK_STEPS, _prepare
+    from phongvsphys.render.lecture import LectureRenderer
+
+    phongvsphys.set_variant("llvm_ad_rgb")
+    prepared = _prepare(str(ROOT / "scenes" / "cornell_box.xml"), 12, 12, 4, 0, None, None, albedo_samples=64)
+    chains = [HACK_STEPS[1:k + 1] for k in range(len(HACK_STEPS))]
+    renderer = LectureRenderer(prepared.phong_scene, spp=4, seed=3, area_samples=2, env_samples=2,
+                               **prepared.lecture)
+    whole = np.stack(renderer.render_combinations(chains))
+    renderer.MAX_LANES = 37  # fewer lanes than one material has rays: one combination per launch
+    chunked = np.stack(renderer.render_combinations(chains))
+    assert whole.shape == (len(chains), 12, 12, 3) and whole.max() > 0
+    np.testing.assert_allclose(chunked, whole, rtol=1e-5, atol=1e-6 * float(whole.max()))
