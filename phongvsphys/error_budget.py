@@ -193,6 +193,21 @@ def render_step(scene, step: str, width: int | None = None, height: int | None =
     return renderer.render_combinations([HACK_STEPS[1:HACK_STEPS.index(step) + 1]])[0]
 
 
+#: Coalitions whose estimator terms are computed together (a bound on the float64 temporaries
+#: of CIEDE2000: 16 x the object pixels x ~30 arrays).
+COALITION_BATCH = 16
+
+
+def _coalition_terms(pair, target, squared) -> "verdicts.Terms":
+    """:func:`phongvsphys.verdicts.estimator_terms` of every coalition ((coalitions, P, 3)
+    arrays), :data:`COALITION_BATCH` coalitions at a time: the same terms, in bounded memory."""
+    parts = [verdicts.estimator_terms(tuple(p[i:i + COALITION_BATCH] for p in pair),
+                                      tuple(t[i:i + COALITION_BATCH] for t in target), squared)
+             for i in range(0, len(pair[0]), COALITION_BATCH)]
+    return verdicts.Terms(*(np.concatenate([getattr(part, name) for part in parts])
+                            for name in ("value", "linear", "noise")))
+
+
 def _shapley(renderers, estimator: Estimator, masks: Masks) -> dict:
     """Shapley shares of the hack's factors, raw and exposure-matched, with intervals.
 
@@ -220,7 +235,7 @@ def _shapley(renderers, estimator: Estimator, masks: Masks) -> dict:
             scales = np.array([metrics.exposure_scale(full_mean, 0.5 * (a + b), masks.objects) or 1.0
                                for a, b in zip(images[0], images[1])], dtype=np.float32)[:, None, None]
             pair = (first * scales, second * scales)
-        terms = verdicts.estimator_terms(pair, target, squared)  # every coalition in one conversion
+        terms = _coalition_terms(pair, target, squared)
         deviations = verdicts.replicate_deviations(terms, estimator.blocks, estimator.rng)
         distance = dict(zip(coalitions, np.mean(terms.value, axis=-1, dtype=np.float64).tolist()))
         out[mode] = shares_with_intervals(players, distance, deviations, verdicts.CONFIDENCE)
@@ -267,7 +282,9 @@ def budget(scene, width: int | None = None, height: int | None = None, spp: int 
     timings["gbuffer"] = time.perf_counter() - t0
     # The pixels every figure is a mean over depend on the scene only, not on the seeds: a mask
     # that moved with the seed would make the estimates vary by more than their noise.
-    fixed = lecture_renderer(MASK_SPP, MASK_SEED)
+    # At the budget's default (spp, first seed) that is the first seed's renderer itself (the same
+    # G-buffer, bit for bit): made once.
+    fixed = renderers[0] if (source.spp, seeds[0]) == (MASK_SPP, MASK_SEED) else lecture_renderer(MASK_SPP, MASK_SEED)
     masks = masks_of(fixed)
     if not masks.objects.any():
         # Every figure is a mean over the object pixels: without one there is nothing to compare.
@@ -291,7 +308,10 @@ def budget(scene, width: int | None = None, height: int | None = None, spp: int 
     # One white for every figure: the 99th percentile of the full hack's luminance over the objects,
     # from the fixed seed (a percentile of highlights moves with the seed, and with it every figure);
     # the lecture's brighter units then read above L* 100.
-    white = metrics.reference_white(fixed.render_combinations([HACK_STEPS[1:]])[0], masks.objects)
+    # (render_combinations' images do not depend on which combinations share a launch: the chain's
+    # last image is that render.)
+    full_fixed = hack[0][-1] if fixed is renderers[0] else fixed.render_combinations([HACK_STEPS[1:]])[0]
+    white = metrics.reference_white(full_fixed, masks.objects)
     estimator = Estimator(masks, int(seed), white)
     reference = steps[-1].renders
     noise_floor = metrics.masked_figures(reference[0], reference[1], masks.objects, exposure_match=False)

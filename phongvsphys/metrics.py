@@ -102,61 +102,113 @@ D65_XYZ = np.array([0.3127 / 0.3290, 1.0, (1.0 - 0.3127 - 0.3290) / 0.3290])
 _LAB_EPSILON, _LAB_KAPPA = 216.0 / 24389.0, 24389.0 / 27.0  # CIE 15:2004, as colour-science
 
 
+class _NumPy:
+    """The array operations of :func:`_lab_of` and :func:`_ciede2000_of`, in NumPy (float64)."""
+    where, sqrt, cbrt, atan2 = staticmethod(np.where), staticmethod(np.sqrt), staticmethod(np.cbrt), staticmethod(np.arctan2)
+    sin, cos, exp, abs = staticmethod(np.sin), staticmethod(np.cos), staticmethod(np.exp), staticmethod(np.fabs)
+
+
+class _DrJit:
+    """The same operations in Dr.Jit (LLVM, float32, vectorised over the machine's cores)."""
+
+    def __init__(self):
+        import drjit as dr
+        self.where, self.sqrt, self.cbrt, self.atan2 = dr.select, dr.sqrt, dr.cbrt, dr.atan2
+        self.sin, self.cos, self.exp, self.abs = dr.sin, dr.cos, dr.exp, dr.abs
+
+
+def _lab_of(x, r, g, b, white_luminance: float):
+    """L*, a*, b* of linear-sRGB channels ``r, g, b`` over ``white_luminance``, with the array
+    operations ``x`` (:class:`_NumPy` or :class:`_DrJit`): CIE 15:2004's Lab of
+    :data:`SRGB_TO_XYZ` times the colour, D65 white."""
+    m = SRGB_TO_XYZ / (float(white_luminance) * D65_XYZ[:, None])
+
+    def f(t):
+        return x.where(t > _LAB_EPSILON, x.cbrt(t), t * (_LAB_KAPPA / 116.0) + 16.0 / 116.0)
+    fx, fy, fz = (f(r * float(row[0]) + g * float(row[1]) + b * float(row[2])) for row in m)
+    return 116.0 * fy - 16.0, 500.0 * (fx - fy), 200.0 * (fy - fz)
+
+
+_DEGREES, _RADIANS = 180.0 / np.pi, np.pi / 180.0
+
+
+def _ciede2000_of(x, l_1, a_1, b_1, l_2, a_2, b_2):
+    """CIEDE2000 (Sharma, Wu & Dalal, "The CIEDE2000 color-difference formula: implementation
+    notes, supplementary test data, and mathematical observations", 2005, eqs. 1-22,
+    k_L = k_C = k_H = 1) of Lab channels, with the array operations ``x``: colour-science's
+    ``delta_E_CIE2000``, branch for branch."""
+    def hue(b, a):  # degrees in 0..360, 0 where achromatic (eq. 4)
+        h = x.atan2(b, a) * _DEGREES
+        return x.where((b == 0) & (a == 0), 0.0, x.where(h < 0.0, h + 360.0, h))
+
+    c_bar_7 = (0.5 * (x.sqrt(a_1 * a_1 + b_1 * b_1) + x.sqrt(a_2 * a_2 + b_2 * b_2))) ** 7
+    g = 1.5 - 0.5 * x.sqrt(c_bar_7 / (c_bar_7 + 25.0 ** 7))  # 1 + G
+    a_1, a_2 = g * a_1, g * a_2
+    c_1, c_2 = x.sqrt(a_1 * a_1 + b_1 * b_1), x.sqrt(a_2 * a_2 + b_2 * b_2)
+    h_1, h_2 = hue(b_1, a_1), hue(b_2, a_2)
+    chroma_product = c_1 * c_2
+    achromatic = chroma_product == 0
+    dh = h_2 - h_1
+    dh = x.where(achromatic, 0.0, x.where(dh > 180.0, dh - 360.0, x.where(dh < -180.0, dh + 360.0, dh)))
+    delta_hue = 2.0 * x.sqrt(chroma_product) * x.sin((0.5 * _RADIANS) * dh)
+    h_sum = h_1 + h_2
+    far = x.abs(h_1 - h_2) > 180.0
+    h_bar = x.where(achromatic, h_sum,
+                    x.where(far, x.where(h_sum < 360.0, 0.5 * h_sum + 180.0, 0.5 * h_sum - 180.0), 0.5 * h_sum))
+    h_rad = _RADIANS * h_bar
+    t = (1.0 - 0.17 * x.cos(h_rad - 30.0 * _RADIANS) + 0.24 * x.cos(2.0 * h_rad)
+         + 0.32 * x.cos(3.0 * h_rad + 6.0 * _RADIANS) - 0.20 * x.cos(4.0 * h_rad - 63.0 * _RADIANS))
+    q = (h_bar - 275.0) * (1.0 / 25.0)
+    delta_theta = 30.0 * x.exp(-(q * q))
+    c_bar_p = 0.5 * (c_1 + c_2)
+    c_bar_p_7 = c_bar_p ** 7
+    r_c = 2.0 * x.sqrt(c_bar_p_7 / (c_bar_p_7 + 25.0 ** 7))
+    l_mid = 0.5 * (l_1 + l_2) - 50.0
+    l_bar_2 = l_mid * l_mid
+    s_l = 1.0 + 0.015 * l_bar_2 / x.sqrt(20.0 + l_bar_2)
+    s_c = 1.0 + 0.045 * c_bar_p
+    s_h = 1.0 + 0.015 * c_bar_p * t
+    r_t = -x.sin((2.0 * _RADIANS) * delta_theta) * r_c
+    dl, dc, dhue = (l_2 - l_1) / s_l, (c_2 - c_1) / s_c, delta_hue / s_h
+    return x.sqrt(dl * dl + dc * dc + dhue * dhue + r_t * dc * dhue)
+
+
 def lab(rgb, white_luminance: float) -> np.ndarray:
     """CIE 1976 L*a*b* (CIE 15:2004, D65 white) of linear-sRGB colours ``rgb`` (..., 3) divided
     by the luminance ``white_luminance``: ``colour.XYZ_to_Lab(colour.RGB_to_XYZ(rgb / white,
     "sRGB"))`` in one vectorised pass (float64). Negative values are allowed (the cube root's
     linear branch takes them, as in colour-science)."""
-    xyz = np.asarray(rgb, dtype=np.float64) @ (SRGB_TO_XYZ.T / (float(white_luminance) * D65_XYZ))
-    f = np.where(xyz > _LAB_EPSILON, np.cbrt(xyz), (_LAB_KAPPA * xyz + 16.0) / 116.0)
-    out = np.empty_like(f)
-    out[..., 0] = 116.0 * f[..., 1] - 16.0
-    out[..., 1] = 500.0 * (f[..., 0] - f[..., 1])
-    out[..., 2] = 200.0 * (f[..., 1] - f[..., 2])
-    return out
-
-
-def _hue(b, a):
-    """Hue angle in degrees, 0..360, 0 where the colour is achromatic (Sharma et al. 2005, eq. 4)."""
-    return np.where((b == 0) & (a == 0), 0.0, np.degrees(np.arctan2(b, a)) % 360.0)
+    rgb = np.asarray(rgb, dtype=np.float64)
+    return np.stack(_lab_of(_NumPy, rgb[..., 0], rgb[..., 1], rgb[..., 2], white_luminance), axis=-1)
 
 
 def ciede2000_lab(lab_1, lab_2) -> np.ndarray:
-    """Per-colour CIEDE2000 (Sharma, Wu & Dalal, "The CIEDE2000 color-difference formula:
-    implementation notes, supplementary test data, and mathematical observations", 2005,
-    eqs. 1-22, k_L = k_C = k_H = 1) of Lab arrays (..., 3): the formula of colour-science's
-    ``delta_E_CIE2000``, branch for branch, without its per-call domain handling."""
+    """Per-colour CIEDE2000 (:func:`_ciede2000_of`) of Lab arrays (..., 3), in float64 NumPy."""
     lab_1, lab_2 = np.asarray(lab_1, dtype=np.float64), np.asarray(lab_2, dtype=np.float64)
-    l_1, a_1, b_1 = lab_1[..., 0], lab_1[..., 1], lab_1[..., 2]
-    l_2, a_2, b_2 = lab_2[..., 0], lab_2[..., 1], lab_2[..., 2]
-    c_bar_7 = (0.5 * (np.hypot(a_1, b_1) + np.hypot(a_2, b_2))) ** 7
-    g = 1.5 - 0.5 * np.sqrt(c_bar_7 / (c_bar_7 + 25.0 ** 7))  # 1 + G
-    a_1, a_2 = g * a_1, g * a_2
-    c_1, c_2 = np.hypot(a_1, b_1), np.hypot(a_2, b_2)
-    h_1, h_2 = _hue(b_1, a_1), _hue(b_2, a_2)
-    chroma_product = c_1 * c_2
-    achromatic = chroma_product == 0
-    dh = h_2 - h_1
-    dh = np.where(achromatic, 0.0, np.where(dh > 180.0, dh - 360.0, np.where(dh < -180.0, dh + 360.0, dh)))
-    delta_hue = 2.0 * np.sqrt(chroma_product) * np.sin(np.radians(0.5 * dh))
-    h_sum = h_1 + h_2
-    far = np.fabs(h_1 - h_2) > 180.0
-    h_bar = np.where(achromatic, h_sum,
-                     np.where(far, np.where(h_sum < 360.0, 0.5 * h_sum + 180.0, 0.5 * h_sum - 180.0), 0.5 * h_sum))
-    h_rad = np.radians(h_bar)
-    t = (1.0 - 0.17 * np.cos(h_rad - np.radians(30.0)) + 0.24 * np.cos(2.0 * h_rad)
-         + 0.32 * np.cos(3.0 * h_rad + np.radians(6.0)) - 0.20 * np.cos(4.0 * h_rad - np.radians(63.0)))
-    delta_theta = 30.0 * np.exp(-np.square((h_bar - 275.0) / 25.0))
-    c_bar_p = 0.5 * (c_1 + c_2)
-    c_bar_p_7 = c_bar_p ** 7
-    r_c = 2.0 * np.sqrt(c_bar_p_7 / (c_bar_p_7 + 25.0 ** 7))
-    l_bar_2 = np.square(0.5 * (l_1 + l_2) - 50.0)
-    s_l = 1.0 + 0.015 * l_bar_2 / np.sqrt(20.0 + l_bar_2)
-    s_c = 1.0 + 0.045 * c_bar_p
-    s_h = 1.0 + 0.015 * c_bar_p * t
-    r_t = -np.sin(np.radians(2.0 * delta_theta)) * r_c
-    dl, dc, dhue = (l_2 - l_1) / s_l, (c_2 - c_1) / s_c, delta_hue / s_h
-    return np.sqrt(dl * dl + dc * dc + dhue * dhue + r_t * dc * dhue)
+    return _ciede2000_of(_NumPy, *(lab_1[..., i] for i in range(3)), *(lab_2[..., i] for i in range(3)))
+
+
+def _to_drjit(array, channels: int):
+    from drjit.llvm import Float
+
+    flat = np.asarray(array, dtype=np.float32).reshape(-1, channels)
+    return [Float(np.ascontiguousarray(flat[:, i])) for i in range(channels)]
+
+
+def ciede2000_fast(first, second, white_luminance: float | None = None) -> np.ndarray:
+    """Per-pixel CIEDE2000 of (..., 3) arrays as one Dr.Jit kernel in float32 (about 20x the
+    NumPy float64 :func:`ciede2000_lab` on two cores; they agree to about 1e-4): of Lab arrays
+    when ``white_luminance`` is ``None``, else of linear-sRGB colours over that white (Lab
+    computed in the same kernel, :func:`_lab_of`). The error budget's figures use it; float32
+    moves them by rounding, far below their noise."""
+    shape = np.shape(first)[:-1]
+    if int(np.prod(shape)) == 0:
+        return np.zeros(shape)
+    x = _DrJit()
+    one, two = _to_drjit(first, 3), _to_drjit(second, 3)
+    if white_luminance is not None:
+        one, two = _lab_of(x, *one, white_luminance), _lab_of(x, *two, white_luminance)
+    return np.asarray(_ciede2000_of(x, *one, *two), dtype=np.float64).reshape(shape)
 
 
 class LabCache:
@@ -311,7 +363,7 @@ def _pair_maps(reference, test, white, with_flip: bool, mask=None, labs: "LabCac
     else:
         flip_map = None
     labs = labs if labs is not None else LabCache()
-    delta = ciede2000_lab(labs.of(reference, white), labs.of(test, white))
+    delta = ciede2000_fast(labs.of(reference, white), labs.of(test, white))
     ref_mean = reference.mean(axis=2)
     lit = ref_mean > 1e-3 * max(float(ref_mean.max()), 1e-30)
     relative = np.zeros_like(ref_mean)

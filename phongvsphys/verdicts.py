@@ -135,10 +135,10 @@ def squared_ciede2000(white: float):
     """``squared(x, y)`` for :func:`estimator_terms`: CIEDE2000 squared (Sharma, Wu & Dalal
     2005) of linear-sRGB colours divided by the luminance ``white`` (see
     :func:`phongvsphys.metrics.reference_white`)."""
-    from .metrics import ciede2000_of
+    from .metrics import ciede2000_fast
 
-    def squared(x, y):
-        return np.square(ciede2000_of(x, y, white))
+    def squared(x, y):  # one Dr.Jit kernel from RGB to Delta E00 (float32: rounding, far below the noise)
+        return np.square(ciede2000_fast(x, y, white))
     return squared
 
 

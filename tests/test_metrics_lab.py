@@ -68,7 +68,7 @@ def test_masked_figures_with_a_shared_lab_cache_are_the_figures_without_one():
 @pytest.mark.slow
 def test_chunked_hack_renders_are_the_one_launch_renders():
     """render_combinations' launches hold at most MAX_LANES lanes; splitting the combinations
-    over many launches changes no pixel beyond float32 summation order (the random numbers are
+    over many launches changes no pixel, not even its rounding (the random numbers are
     keyed by the ray, not the lane)."""
     import phongvsphys
     from phongvsphys.error_budget import HACK_STEPS, _prepare
@@ -80,7 +80,21 @@ def test_chunked_hack_renders_are_the_one_launch_renders():
     renderer = LectureRenderer(prepared.phong_scene, spp=4, seed=3, area_samples=2, env_samples=2,
                                **prepared.lecture)
     whole = np.stack(renderer.render_combinations(chains))
-    renderer.MAX_LANES = 37  # fewer lanes than one material has rays: one combination per launch
+    renderer.MAX_LANES = 300  # fewer lanes than the image has rays: one combination per launch
     chunked = np.stack(renderer.render_combinations(chains))
     assert whole.shape == (len(chains), 12, 12, 3) and whole.max() > 0
-    np.testing.assert_allclose(chunked, whole, rtol=1e-5, atol=1e-6 * float(whole.max()))
+    np.testing.assert_array_equal(chunked, whole)
+
+
+def test_the_budgets_float32_kernel_is_the_float64_formula_to_rounding():
+    """ciede2000_fast (Dr.Jit, float32) against ciede2000_lab (NumPy, float64), from Lab and from RGB."""
+    rng = np.random.default_rng(11)
+    rgb = rng.uniform(0.0, 3.0, (4000, 3))
+    other = rgb * rng.uniform(0.7, 1.3, rgb.shape)
+    rgb[:20] = 0.0  # black, achromatic
+    exact = metrics.ciede2000_lab(metrics.lab(rgb, 0.8), metrics.lab(other, 0.8))
+    np.testing.assert_allclose(metrics.ciede2000_fast(rgb, other, 0.8), exact, rtol=1e-4, atol=2e-4)
+    np.testing.assert_allclose(metrics.ciede2000_fast(metrics.lab(rgb, 0.8), metrics.lab(other, 0.8)), exact,
+                               rtol=1e-4, atol=2e-4)
+    assert metrics.ciede2000_fast(rgb[:, None, :], rgb[:, None, :], 0.8).shape == (4000, 1)
+    assert not metrics.ciede2000_fast(rgb, rgb, 0.8).any()  # identical colours: exactly 0

@@ -132,21 +132,21 @@ class LectureRenderer:
         return image.reshape(gb.height, gb.width, 3)
 
 
-    #: Shading lanes (rays x combinations) per kernel launch of :meth:`render_combinations`, at
-    #: most: it bounds the memory of a launch (tens of bytes per lane in the kernel's
-    #: intermediates), so that 128 combinations at 256 x 256 x 16 rays (134 M lanes) stay in a few
-    #: hundred MB; fewer lanes would only add launches.
+    #: Shading lanes (rays x combinations) per launch of :meth:`render_combinations`, at most:
+    #: it bounds the memory of a launch (tens of bytes per lane in the kernel's intermediates),
+    #: so that 128 combinations at 256 x 256 x 16 rays (134 M lanes) stay within a few hundred
+    #: MB; fewer lanes would only add launches.
     MAX_LANES = 1 << 22
 
     def render_combinations(self, combinations, monte_carlo: bool = True) -> list:
         """One image per combination of factors (each a collection of factor names), shaded in
-        a few kernels per material: the G-buffer's rays are replicated once per combination and
-        each copy carries its own flags (:class:`~phongvsphys.render.factors.FactorLanes`), at
-        most :attr:`MAX_LANES` copies per launch. Copies of a ray draw the same random numbers in
-        every combination (common random numbers: they are keyed by the ray, not the lane). Each
-        copy's radiance is added straight into its pixel (box filter, the mean of the pixel's
-        ``spp`` consecutive rays), so no per-ray buffer of all combinations is ever held, and the
-        images come back to NumPy in one conversion."""
+        one kernel per material and batch of combinations: the G-buffer's rays are replicated
+        once per combination of the batch and each copy carries its own flags
+        (:class:`~phongvsphys.render.factors.FactorLanes`); a batch holds at most
+        :attr:`MAX_LANES` lanes (at least one combination). Copies of a ray draw the same random
+        numbers in every combination and batch (common random numbers: they are keyed by the
+        ray, not the lane), and each pixel is the mean of its ``spp`` consecutive rays (box
+        filter) summed in a fixed order, so the images do not depend on the batching."""
         import drjit as dr
         import mitsuba as mi
 
@@ -159,31 +159,29 @@ class LectureRenderer:
             return []
         gb = self.gbuffer
         total = dr.width(gb.shape_index)
-        pixels = total // gb.spp
         groups = self._groups(Factors(traced=True))
-        table = {name: mi.Bool([getattr(c, name) for c in combinations]) for name in Factors.names()}
         mc_seed = (self.seed * 7919 + 104729) if monte_carlo else None
-        inv_spp = 1.0 / gb.spp
-
-        # Emitters seen directly are the same in every combination: one pixel image of them.
-        emitted = mi.Color3f(gb.emitted) * gb.weight
-        emitted = [dr.block_sum(emitted[c], gb.spp) * inv_spp for c in range(3)]
-        image = dr.zeros(mi.Float, count * pixels * 3)
-        for group, (material, textures, shape_indices) in enumerate(groups):  # a loop over materials, not rays
+        # Each material's rays, compressed once for every batch.
+        members = []
+        for material, textures, shape_indices in groups:
             mask = dr.zeros(mi.Bool, total)
             for i in shape_indices:
                 mask |= gb.shape_index == i
             rays = dr.compress(mask)
-            width = dr.width(rays)
-            if width == 0:
-                continue
-            per_launch = max(1, self.MAX_LANES // width)
-            for first in range(0, count, per_launch):
-                chunk = min(per_launch, count - first)
-                lane = dr.arange(mi.UInt32, width * chunk)
+            if dr.width(rays) > 0:
+                members.append((material, textures, rays))
+        per_batch = max(1, self.MAX_LANES // max(total, 1))
+        images = np.empty((count, gb.height, gb.width, 3), dtype=np.float32)
+        for first in range(0, count, per_batch):
+            batch = combinations[first:first + per_batch]
+            size = len(batch)
+            table = {name: mi.Bool([getattr(c, name) for c in batch]) for name in Factors.names()}
+            radiance = dr.zeros(mi.Color3f, total * size)
+            for group, (material, textures, rays) in enumerate(members):  # a loop over materials, not rays
+                width = dr.width(rays)
+                lane = dr.arange(mi.UInt32, width * size)
                 combination = lane // dr.opaque(mi.UInt32, width)
                 ray = dr.gather(mi.UInt32, rays, lane - combination * dr.opaque(mi.UInt32, width))
-                combination += dr.opaque(mi.UInt32, first)
                 lanes = FactorLanes({n: dr.gather(mi.Bool, f, combination) for n, f in table.items()}, ray)
                 colour = shade(dr.gather(mi.Point3f, gb.position, ray), dr.gather(mi.Vector3f, gb.normal, ray),
                                dr.gather(mi.Point3f, gb.eye, ray), material, self.lights,
@@ -192,13 +190,15 @@ class LectureRenderer:
                                seed=None if mc_seed is None else mc_seed + 31 * group, env_samples=self.env_samples,
                                environment=self.environment, lanes=lanes,
                                reflectance=self._reflectance(textures, ray))
-                colour = mi.Color3f(colour) * dr.gather(mi.Color3f, gb.weight, ray) * inv_spp
-                target = (combination * dr.opaque(mi.UInt32, pixels) + ray // dr.opaque(mi.UInt32, gb.spp)) * 3
-                for c in range(3):
-                    dr.scatter_reduce(dr.ReduceOp.Add, image, colour[c], target + c)
-                dr.eval(image)
-        images = np.asarray(image, dtype=np.float32).reshape(count, gb.height, gb.width, 3)
-        images += np.stack([np.asarray(c, dtype=np.float32) for c in emitted], axis=-1).reshape(gb.height, gb.width, 3)
+                dr.scatter(radiance, mi.Color3f(colour), combination * dr.opaque(mi.UInt32, total) + ray)
+            ray_of_lane = dr.arange(mi.UInt32, total * size) % dr.opaque(mi.UInt32, total)
+            radiance = (radiance + dr.gather(mi.Color3f, gb.emitted, ray_of_lane)) * dr.gather(
+                mi.Color3f, gb.weight, ray_of_lane)
+            channels = [dr.block_sum(radiance[c], gb.spp) * (1.0 / gb.spp) for c in range(3)]
+            dr.eval(channels)
+            for c in range(3):  # one conversion per channel and batch
+                images[first:first + size, ..., c] = np.asarray(channels[c], dtype=np.float32).reshape(
+                    size, gb.height, gb.width)
         return list(images)
 
 
