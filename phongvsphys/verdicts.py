@@ -91,9 +91,14 @@ class Blocks:
     def sums(self, values) -> np.ndarray:
         """Per-block sums of ``values`` (..., P) -> (..., count)."""
         values = np.asarray(values, dtype=np.float64)
-        out = np.zeros(values.shape[:-1] + (self.count,))
-        np.add.at(out, (..., self.index), values)
-        return out
+        if values.size == 0:
+            return np.zeros(values.shape[:-1] + (self.count,))
+        rows = values.reshape(-1, values.shape[-1])
+        # One bincount over all rows (each row's blocks offset by count): np.add.at's unbuffered
+        # loop was a fifth of the budget's figures; both add each row's pixels in order, in float64.
+        index = (self.index[None, :] + self.count * np.arange(len(rows))[:, None]).reshape(-1)
+        out = np.bincount(index, weights=rows.reshape(-1), minlength=self.count * len(rows))
+        return out.reshape(values.shape[:-1] + (self.count,))
 
 
 @dataclass(frozen=True)
