@@ -59,6 +59,8 @@ def register(app: typer.Typer) -> None:
         fit: bool = typer.Option(True, "--fit/--no-fit", help="Also time fit --all from an empty cache (tens of seconds)."),
         variant: Optional[str] = typer.Option(None, "--variant", help="Mitsuba variant (default: best available)."),
         json_output: bool = typer.Option(False, "--json", help="Print the figures as JSON."),
+        budget: bool = typer.Option(False, "--budget/--no-budget", help="Also time the error budget at 256 px, 64 spp "
+                                    "against its Mitsuba renders, on two scenes (minutes)."),
     ) -> None:
         """Time shade() (lecture convention) against plain NumPy and a streaming kernel, and fit --all; print the ratios."""
         from ..bench import format_report, run_benchmark
@@ -67,4 +69,9 @@ def register(app: typer.Typer) -> None:
                                 variant=variant)
         if fit:
             figures["fit_all"] = time_fit_all(variant)
-        typer.echo(json.dumps(figures, indent=2) if json_output else format_report(figures))
+        if budget:  # the budget ratio and peak memory (phongvsphys/bench_budget.py)
+            from ..bench_budget import format_budget_report, run_budget_benchmark
+            figures["budget"] = run_budget_benchmark()
+        typer.echo(json.dumps(figures, indent=2) if json_output else format_report(figures) + (
+            "
+" + format_budget_report(figures["budget"]) if budget else ""))
