@@ -30,6 +30,7 @@ strict JSON, with ``null`` and a reason where a figure is undefined.
 
 from __future__ import annotations
 
+import math
 import os
 import shlex
 import shutil
@@ -44,6 +45,7 @@ from .catalogue import default_scenes, scene_files  # noqa: F401  (re-exported: 
 from .errors import WriteError, exception_line
 from .report_images import (DELTA_MAP_MAX, EXPOSURE_STOPS, _budget_chart, _display_size, _write_images,
                             magma_gradient)
+from .report_headline import CAUSES, UNITS_NOTE, headline
 from .report_overview import overview
 from .report_sections import _atlas_section, _brdf_sections, describe_residual, stand_in_xml
 from .output import (UNDEFINED, check_output_folder, dumps_strict, foreign_entries, relative_link, staged_folder,
@@ -360,6 +362,8 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size
                                                          stand_in_xml=stand_in_xml, describe_residual=describe_residual,
                                                          shown_path=_shown_path,
                                                          overview=overview(data["scenes"], list(data["steps"])),
+                                                         headline=headline, units_note=UNITS_NOTE, causes=CAUSES,
+                                                         log2=math.log2,
                                                          exposure_stops=EXPOSURE_STOPS,
                                                          delta_max=DELTA_MAP_MAX, magma=magma_gradient(),
                                                          link=lambda p: relative_link(*Path(p).parts))

@@ -1,29 +1,41 @@
 """The overview at the top of the report: scenes x steps, each cell a step's exposure-matched
-CIEDE2000 (what the step changes beyond brightness, from the scene's chain records), coloured
-by its multiple of the scene's noise floor, with a thumbnail of each scene's reference linking
-to its section. Presentation only: it reads report.json's figures, computes none.
+RMS CIEDE2000 against the step before it (noise removed: :mod:`phongvsphys.verdicts`), coloured
+by its verdict: grey where it is not resolved (its 95% interval reaches zero), pale where it is
+resolved but below a just-noticeable difference (CIEDE2000 1), and on a colour scale of its value
+where it is perceptible; with each scene's lecture -> reference distance and headline bar
+(:mod:`phongvsphys.report_headline`) and a thumbnail of its reference linking to its section.
+Presentation only: it reads report.json's figures, computes none.
 """
 
 from __future__ import annotations
 
 import math
 
-#: The colour scale of the cells: multiples of the noise floor at which it reaches its end.
+from .report_headline import headline
+
+#: The colour scale of perceptible cells: the CIEDE2000 at which it reaches its end (log scale from 1).
 SCALE_TOP = 30.0
+#: A cell whose interval reaches zero: the step's change is not resolved at the samples rendered.
+UNRESOLVED = "#f0f0f0"
+#: A cell resolved but below a just-noticeable difference.
+BELOW_JND = "#ffffff"
 
 
-def multiple_colour(multiple: float | None) -> str:
-    """A cell's background for ``multiple`` (a figure over the noise floor's): white at or
-    below the floor (1), then matplotlib's ``YlOrRd`` on a log scale up to :data:`SCALE_TOP`
-    and beyond; light grey where the figure is undefined."""
+def verdict_colour(value: float | None, resolved: bool, perceptible: bool) -> str:
+    """A cell's background for an estimate ``value`` (RMS CIEDE2000) and its verdict:
+    :data:`UNRESOLVED` when not ``resolved``, :data:`BELOW_JND` when not ``perceptible``, else
+    matplotlib's ``YlOrRd`` on a log scale from 1 to :data:`SCALE_TOP`; light grey where the
+    figure is undefined."""
     from matplotlib import colormaps
 
-    if multiple is None or not math.isfinite(multiple):
-        return "#eeeeee"
-    if multiple <= 1.0:
-        return "#ffffff"
-    t = min(1.0, math.log(multiple) / math.log(SCALE_TOP))
-    r, g, b, _ = colormaps["YlOrRd"](0.05 + 0.9 * t)
+    if value is None or not math.isfinite(value):
+        return "#e4e4e4"
+    if not resolved:
+        return UNRESOLVED
+    if not perceptible:
+        return BELOW_JND
+    t = min(1.0, max(0.0, math.log(value) / math.log(SCALE_TOP)))
+    r, g, b, _ = colormaps["YlOrRd"](0.12 + 0.83 * t)
     return "#%02x%02x%02x" % (int(r * 255 + 0.5), int(g * 255 + 0.5), int(b * 255 + 0.5))
 
 
@@ -39,30 +51,41 @@ def _number(value):
     return value if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) else None
 
 
+def _cell(step: str, record: dict | None, spp: int) -> dict:
+    """One cell: the step's exposure-matched estimate, its verdict in words and its colour."""
+    matched = ((record or {}).get("matched") or {}).get("ciede2000") or {}
+    value, low, high = (_number(matched.get(k)) for k in ("value", "low", "high"))
+    resolved, perceptible = bool(matched.get("resolved")), bool(matched.get("perceptible"))
+    raw = _number((record or {}).get("estimate"))
+    if value is None:
+        label = "undefined"
+    elif not resolved:
+        label = f"not resolved at {spp} spp"
+    else:
+        label = "resolved, perceptible" if perceptible else "resolved, below a just-noticeable difference"
+    colour = verdict_colour(value, resolved, perceptible)
+    return {"step": step, "matched": value, "low": low, "high": high, "raw": raw, "resolved": resolved,
+            "perceptible": perceptible, "verdict": label, "colour": colour, "ink": text_colour(colour)}
+
+
 def overview(scenes: list[dict], steps: list[str]) -> dict:
     """The overview of the page's ``scenes`` (their entries as report.json holds them) over
     the chain's ``steps`` (the first, the lecture, has no predecessor and no cell): one row
-    per scene, with its section's index, a thumbnail and one cell per step."""
+    per scene, with its section's index, a thumbnail, its headline and one cell per step."""
     rows = []
     for index, scene in enumerate(scenes, start=1):
         row = {"name": scene["name"], "index": index, "status": scene["status"], "error": scene.get("error"),
-               "thumb": None, "cells": []}
+               "thumb": None, "cells": [], "headline": None}
         if scene["status"] == "ok":
             budget = scene["budget"]
             images = {image["step"]: image for image in scene["images"]}
             row["thumb"] = images.get(steps[-1], scene["images"][-1])["png"]["0"]
-            floor = _number(budget["noise_floor"].get("ciede2000"))
+            row["headline"] = headline(budget)
             records = {c["step"]: c for c in budget["chain"]}
-            for step in steps[1:]:
-                record = records.get(step)
-                matched = _number(record["delta"].get("ciede2000_matched")) if record else None
-                raw = _number(record["delta"].get("ciede2000")) if record else None
-                multiple = matched / floor if matched is not None and floor else None
-                colour = multiple_colour(multiple)
-                row["cells"].append({"step": step, "matched": matched, "raw": raw, "multiple": multiple,
-                                     "colour": colour, "ink": text_colour(colour)})
+            row["cells"] = [_cell(step, records.get(step), budget["spp"]) for step in steps[1:]]
         rows.append(row)
-    legend = [{"label": label, "colour": multiple_colour(m), "ink": text_colour(multiple_colour(m))}
-              for label, m in (("\u2264 1\u00d7 the noise floor", 1.0), ("3\u00d7", 3.0), ("10\u00d7", 10.0),
-                               (f"\u2265 {SCALE_TOP:g}\u00d7", SCALE_TOP))]
+    legend = [{"label": label, "colour": colour, "ink": text_colour(colour)} for label, colour in (
+        ("not resolved", UNRESOLVED), ("resolved, below 1", BELOW_JND),
+        ("perceptible: 1", verdict_colour(1.0, True, True)), ("5", verdict_colour(5.0, True, True)),
+        (f"\u2265 {SCALE_TOP:g}", verdict_colour(SCALE_TOP, True, True)))]
     return {"steps": steps[1:], "rows": rows, "legend": legend}
