@@ -95,7 +95,7 @@ def test_comparison_controls_change_what_is_shown(page):
     box = driver.find_element("css selector", ".compare")
     under, over = box.find_element("css selector", "img.under"), box.find_element("css selector", "img.over")
     delta = box.find_element("css selector", "img.delta")
-    assert "lecture%40%2B0.png" in under.get_attribute("src") and "physical%40%2B0.png" in over.get_attribute("src")
+    assert "lecture%40%2B0.png" in under.get_attribute("src") and "fresnel%40%2B0.png" in over.get_attribute("src")
 
     Select(box.find_element("css selector", ".step-b")).select_by_visible_text("shadows")
     assert "shadows%40%2B0.png" in over.get_attribute("src")
@@ -163,7 +163,7 @@ def test_the_map_is_of_the_two_selected_steps_and_changes_with_either_select(pag
     names = [s["name"] for s in steps]
     chain = json.loads((out / "report.json").read_text())["scenes"][0]["budget"]["chain"]
     seen = set()
-    for a, b in [("lecture", "physical"), ("lecture", "shadows"), ("occlusion", "shadows"), ("occlusion", "indirect"),
+    for a, b in [("lecture", "fresnel"), ("lecture", "shadows"), ("occlusion", "shadows"), ("occlusion", "indirect"),
                  ("indirect", "light_shapes")]:
         Select(box.find_element("css selector", ".step-a")).select_by_visible_text(a)
         Select(box.find_element("css selector", ".step-b")).select_by_visible_text(b)
@@ -183,7 +183,7 @@ def test_the_map_is_of_the_two_selected_steps_and_changes_with_either_select(pag
     state = compare_state(box)
     assert not state["map_shown"] and "same step" in state["map_caption"]
     Select(box.find_element("css selector", ".step-a")).select_by_visible_text("lecture")
-    Select(box.find_element("css selector", ".step-b")).select_by_visible_text("physical")
+    Select(box.find_element("css selector", ".step-b")).select_by_visible_text("fresnel")
 
 
 @pytest.mark.slow
@@ -207,7 +207,7 @@ def test_swapping_never_contradicts_the_selects_or_captions(page):
         assert state["under"] == state["a"] and state["over"] == state["b"], (action, state)
         assert state["caption"].startswith(f"left: {state['a']}, right: {state['b']} "), (action, state)
     Select(box.find_element("css selector", ".step-a")).select_by_visible_text("lecture")
-    Select(box.find_element("css selector", ".step-b")).select_by_visible_text("physical")
+    Select(box.find_element("css selector", ".step-b")).select_by_visible_text("fresnel")
 
 
 @pytest.mark.slow
@@ -241,7 +241,7 @@ def test_zoom_keeps_whole_pixels_and_the_read_out_gives_both_exr_values(page):
     x, y = (int(v) for v in re.search(r"pixel \((\d+), (\d+)\)", text).groups())
     ox, oy = viewport.size["width"] / 2 + dx - 1, viewport.size["height"] / 2 + dy - 1  # inside the border
     assert abs(x - (ox - tx) / z * width / display) <= 1 and abs(y - (oy - ty) / z * height / display) <= 1
-    for side, step in (("left", "lecture"), ("right", "physical")):
+    for side, step in (("left", "lecture"), ("right", "fresnel")):
         values = [float(v) for v in re.search(side + " " + step + r": RGB ([^\s;]+) ([^\s;]+) ([^\s;]+)", text).groups()]
         exr = np.asarray(mi.Bitmap(str(out / "phong_spheres" / f"{step}.exr")))[y, x]
         assert np.allclose(values, exr, rtol=6e-3, atol=1e-6), (side, values, exr)
@@ -251,22 +251,27 @@ def test_zoom_keeps_whole_pixels_and_the_read_out_gives_both_exr_values(page):
 
 @pytest.mark.slow
 def test_overview_cells_are_the_chain_figures_and_thumbnails_lead_to_their_scene(page):
-    """Each cell is the step's exposure-matched CIEDE2000 of report.json, white exactly where it
-    is within the scene's noise floor; a thumbnail's link scrolls to that scene's section."""
+    """Each cell is the step's exposure-matched estimate of report.json where it is resolved and
+    "n.r." where it is not, grey exactly where it is not resolved; a thumbnail's link scrolls to
+    that scene's section."""
+    from phongvsphys.report_overview import UNRESOLVED
+
     driver, out = page
     data = json.loads((out / "report.json").read_text())
     rows = driver.find_elements("css selector", "table.overview tr")[1:]
     assert len(rows) == len(SCENES)
+    grey = "rgb(%d, %d, %d)" % tuple(int(UNRESOLVED[i:i + 2], 16) for i in (1, 3, 5))
     for row, scene in zip(rows, data["scenes"]):
         cells = row.find_elements("css selector", "td.cell")
         chain = scene["budget"]["chain"]
-        floor = scene["budget"]["noise_floor"]["ciede2000"]
         assert len(cells) == len(chain)
         for cell, record in zip(cells, chain):
-            matched = record["delta"]["ciede2000_matched"]
-            assert cell.text.splitlines()[0] == f"{matched:.1f}", record["step"]
-            white = cell.value_of_css_property("background-color") in ("rgba(255, 255, 255, 1)", "rgb(255, 255, 255)")
-            assert white == (matched <= floor), (record["step"], matched, floor)
+            matched = record["matched"]["ciede2000"]
+            shown = f"{matched['value']:.1f}" if matched["resolved"] else "n.r."
+            assert cell.text.splitlines()[0] == shown, record["step"]
+            background = cell.value_of_css_property("background-color").replace("rgba", "rgb").replace(", 1)", ")")
+            assert (background == grey) == (not matched["resolved"]), (record["step"], matched)
+            assert ("not resolved at" in cell.get_attribute("title")) == (not matched["resolved"])
     link = rows[1].find_element("css selector", "td.scene-cell a")
     assert link.find_element("css selector", "img.thumb").get_property("naturalWidth") > 0
     link.click()
@@ -274,6 +279,61 @@ def test_overview_cells_are_the_chain_figures_and_thumbnails_lead_to_their_scene
     assert abs(driver.execute_script("return arguments[0].getBoundingClientRect().top", section)) < 5
     assert data["scenes"][1]["name"] in section.find_element("css selector", "h2").text
     driver.execute_script("window.scrollTo(0, 0)")
+
+
+@pytest.mark.slow
+def test_the_headline_states_the_total_and_its_bar_is_the_matched_decomposition(page):
+    """Each scene's headline gives report.json's lecture -> reference distance (raw and matched,
+    with intervals); its bar's segments are the causes in chain order, their widths on screen
+    in proportion to their mean squares (the positive ones), and the overview's small bar the same."""
+    driver, out = page
+    data = json.loads((out / "report.json").read_text())
+    for index, scene in enumerate(data["scenes"], start=1):
+        section = driver.find_element("id", f"scene-{index}")
+        total = scene["budget"]["total"]
+        text = section.find_element("css selector", ".headline-total").text
+        raw, matched = total["raw"]["ciede2000"], total["matched"]["ciede2000"]
+        assert f"CIEDE2000 {raw['value']:.1f}" in text and f"{raw['low']:.1f} to {raw['high']:.1f}" in text
+        assert f"{matched['value']:.1f} ({matched['low']:.1f} to {matched['high']:.1f})" in text
+        bars = [section.find_element("css selector", ".headline-bar"),
+                driver.find_elements("css selector", "table.overview .headline-bar")[index - 1]]
+        values = dict(scene["budget"]["shapley_detail"]["matched"]["values"])
+        chain = [c["step"] for c in scene["budget"]["chain"]]
+        for step in chain[chain.index("phong_direct") + 1:]:
+            values[step] = next(c for c in scene["budget"]["chain"] if c["step"] == step)["matched"]["ciede2000"][
+                "mean_square"]
+        positive = {k: v for k, v in values.items() if v > 0}
+        for bar in bars:
+            segments = bar.find_elements("css selector", ".segment")
+            assert [s.get_attribute("data-cause") for s in segments] == list(positive)
+            width = bar.size["width"] - 2  # its border
+            for s in segments:
+                expected = width * positive[s.get_attribute("data-cause")] / sum(positive.values())
+                assert abs(s.size["width"] - expected) <= 1.5, (s.get_attribute("data-cause"), s.size, expected)
+
+
+@pytest.mark.slow
+def test_first_screen_and_a_scene_fit_1024_and_1400_px(page):
+    """At a projector's 1024 px and a laptop's 1400 px the page has no horizontal scroll bar, the
+    overview's table fits, and the first screen shows it; the screenshots are kept for a person."""
+    driver, out = page
+    try:
+        for width in (1024, 1400):
+            driver.set_window_size(width, 900)
+            driver.execute_script("window.scrollTo(0, 0)")
+            inner = driver.execute_script("return document.documentElement.clientWidth")
+            assert driver.execute_script("return document.documentElement.scrollWidth") <= inner
+            table = driver.find_element("css selector", "table.overview")
+            assert table.rect["x"] + table.rect["width"] <= inner
+            assert table.rect["y"] < driver.execute_script("return window.innerHeight")  # on the first screen
+            (out.parent / f"first-screen-{width}.png").write_bytes(driver.get_screenshot_as_png())
+            driver.execute_script("document.getElementById('scene-1').scrollIntoView()")
+            (out.parent / f"scene-{width}.png").write_bytes(driver.get_screenshot_as_png())
+            bar = driver.find_element("css selector", "#scene-1 .headline-bar")
+            assert bar.rect["x"] + bar.rect["width"] <= inner
+    finally:
+        driver.set_window_size(1280, 1600)
+        driver.execute_script("window.scrollTo(0, 0)")
 
 
 @pytest.mark.slow
@@ -290,4 +350,4 @@ def test_a_filmstrip_frame_compares_its_step_with_the_one_before(page):
     assert state["under"] == state["a"] and state["over"] == state["b"] and state["map"] == f"{state['b']}.delta.png"
     from selenium.webdriver.support.ui import Select
     Select(section.find_element("css selector", ".step-a")).select_by_visible_text("lecture")
-    Select(section.find_element("css selector", ".step-b")).select_by_visible_text("physical")
+    Select(section.find_element("css selector", ".step-b")).select_by_visible_text("fresnel")
