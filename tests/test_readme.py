@@ -1,0 +1,163 @@
+"""Every shell command of the README, as written: the cheap ones run (from a scratch folder that
+sees the repository's scenes, sweeps and test data, so nothing is written into the checkout),
+the ones that take minutes or need what a test cannot have (a Dask cluster, the user's own
+plugin file) have their arguments parsed by the CLI itself, so a renamed or missing option
+(``analyze ... -o``) fails here. A new command in the README must be classified below.
+"""
+
+import re
+import shlex
+import shutil
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+
+#: Commands that run in full (seconds each).
+RUN = {
+    "phongvsphys --version",
+    "phongvsphys scenes",
+    "phongvsphys render scenes/cornell_box.xml --step lecture --match reference --size 32 --spp 4 -o lecture.png",
+    "phongvsphys render scenes/cornell_box.xml --step fresnel --exposure 1 --size 32 --spp 4 -o reference.exr",
+    "phongvsphys upgrade tests/data/legacy_phong_0.5.xml -o upgraded.xml",
+    "phongvsphys report scenes/cornell_box.xml --quick --out reports/quick",
+}
+#: Commands whose arguments are parsed only, with the reason.
+PARSE_ONLY = {
+    "phongvsphys report --out reports": "every shipped scene: minutes",
+    "phongvsphys doctor": "probes each libLLVM in a child process: seconds to a minute on a loaded machine",
+    "phongvsphys analyze 'roughconductor:alpha=0.1,material=Au' 'phong:exponent=200,lobe=blinn' --out reports/analyze":
+        "a minute of BSDF evaluations",
+    "phongvsphys fit 'roughconductor:alpha=0.1,material=Cu' --lobe both --xml cu_as_phong.xml": "Adam fits: a minute",
+    "phongvsphys fit --all --out reports/fit": "the whole table: many minutes",
+    "phongvsphys sweep sweeps/gold_plastic.toml --out reports/sweep_gold_plastic": "36 budgets: a minute",
+    "phongvsphys bench --json": "a benchmark: timed repetitions",
+    "phongvsphys verify roughconductor:alpha=0.2 principled:roughness=0.3 --quick": "two BSDFs' chi-square tests",
+    "phongvsphys verify my_bsdf:k=0.4 --plugin my_bsdf.py -o reports/verify": "my_bsdf.py is the reader's own plugin",
+    "phongvsphys verify scenes/phong_spheres.xml#phong_red --quick --json": "a BSDF's chi-square tests",
+    "phongvsphys import tests/data/obj/cornell_box.obj -o cornell_box": "covered by tests/test_obj_import.py",
+    "phongvsphys sweep sweeps/gold_plastic.toml --out DIR --scheduler tcp://SCHEDULER:8786 --variant cuda_ad_rgb":
+        "needs a Dask cluster and a GPU",
+}
+#: Commands of other programs, with the reason they are not run here.
+OTHER = {
+    "make report": "the whole report: the suite's own target (checked to exist)",
+    "make test": "the whole test suite (checked to exist)",
+    "cd tests/data/mitsuba_0.3_cornell && phongvsphys upgrade -D geometry=geometry.xml scene.xml -o NEW/scene.xml": "",
+    "dask scheduler --port 8786": "a Dask cluster",
+    "dask worker tcp://SCHEDULER:8786 --nworkers 1 --nthreads 1": "a Dask cluster",
+}
+
+
+def readme_commands() -> list[str]:
+    """The README's shell commands: each line of an indented or ``sh`` block that starts with
+    ``phongvsphys``, ``make``, ``dask`` or ``cd`` (a ``$`` prompt stripped; the lines after a
+    prompt are its output), its trailing comment removed."""
+    commands, fence, prompted = [], None, False
+    for line in README.read_text(encoding="utf-8").splitlines():
+        if line.startswith("```"):
+            fence, prompted = (None if fence else line[3:].strip()), False
+            continue
+        if fence is not None and fence not in ("sh", "bash", "shell"):
+            continue
+        if fence is None and not line.startswith("    "):
+            prompted = False
+            continue
+        text = line.strip()
+        if text.startswith("$ "):
+            prompted, text = True, text[2:]
+        elif prompted:
+            continue  # a command's output
+        if re.match(r"(phongvsphys|make|dask|cd) ", text + " "):
+            text = re.sub(r"\s+#\s.*$", "", text)  # a comment ("# ..."), not a BSDF id ("FILE.xml#ID")
+            commands.append(_normalised(text))
+    return commands
+
+
+def _normalised(command: str) -> str:
+    return shlex.join(shlex.split(command)) if "&&" not in command else command
+
+
+def test_every_readme_command_is_classified():
+    known = {_normalised(c) for c in (*RUN, *PARSE_ONLY, *OTHER)}
+    commands = readme_commands()
+    assert len(commands) >= 20
+    assert [c for c in commands if c not in known] == []
+    assert sorted(known - set(commands)) == []  # nothing classified that the README no longer has
+
+
+def test_the_make_targets_exist():
+    targets = set(re.findall(r"^([a-z-]+):", (ROOT / "Makefile").read_text(encoding="utf-8"), flags=re.M))
+    assert {"report", "test", "test-fast"} <= targets
+
+
+def _parse(argv: list[str]):
+    """Parse ``argv`` (after ``phongvsphys``) as the CLI does, invoking nothing: a usage error
+    (``typer.exceptions.TyperException``) for an unknown option or a bad value."""
+    import typer
+
+    from phongvsphys.cli import app
+
+    group = typer.main.get_command(app)
+    name, *rest = argv
+    with group.make_context("phongvsphys", []) as ctx:
+        command = group.get_command(ctx, name)
+        assert command is not None, f"no command {name!r}"
+        with command.make_context(name, rest, parent=ctx):
+            pass
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", sorted(c for c in PARSE_ONLY if "&&" not in c))
+def test_the_readme_command_parses(command):
+    _parse(shlex.split(command)[1:])
+
+
+@pytest.mark.slow
+def test_the_legacy_upgrade_in_its_folder_parses():
+    _parse(["upgrade", "-D", "geometry=geometry.xml", "scene.xml", "-o", "NEW/scene.xml"])
+
+
+@pytest.fixture(scope="module")
+def scratch(tmp_path_factory):
+    """A folder that sees the repository's inputs (scenes, sweeps, test data) and nothing else."""
+    folder = tmp_path_factory.mktemp("readme")
+    for name in ("scenes", "sweeps"):
+        (folder / name).symlink_to(ROOT / name)
+    shutil.copytree(ROOT / "tests" / "data", folder / "tests" / "data")  # upgrade writes beside its input
+    return folder
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", sorted(RUN))
+def test_the_readme_command_runs(command, scratch, monkeypatch, capsys):
+    """The command as written, in-process (``phongvsphys.cli.main``): exit status 0 and, where it
+    names an output, that output written."""
+    import phongvsphys
+    from phongvsphys.cli import main
+
+    monkeypatch.chdir(scratch)
+    argv = shlex.split(command)[1:]
+    for flag in ("-o", "--out"):
+        if flag in argv:
+            target = scratch / argv[argv.index(flag) + 1]
+            if target.is_file():
+                target.unlink()  # a rerun of the module: render -o refuses a file that exists
+    status = main(argv)
+    phongvsphys.set_variant("llvm_ad_rgb")  # as conftest has it, whatever the command chose
+    assert status == 0, capsys.readouterr().err
+    for flag in ("-o", "--out"):
+        if flag in argv:
+            target = scratch / argv[argv.index(flag) + 1]
+            assert target.exists() and (target.is_file() or any(target.iterdir())), target
+
+
+def test_the_parse_check_catches_an_option_the_command_lacks():
+    from typer.exceptions import TyperException  # what the CLI reports as a usage error (exit 2)
+
+    with pytest.raises(TyperException, match="No such option"):
+        _parse(["scenes", "--no-such-option"])
+    with pytest.raises(TyperException):
+        _parse(["render", "scenes/cornell_box.xml", "--step", "lecture", "--size", "0", "-o", "x.png"])  # min 1
