@@ -113,7 +113,3 @@ def _segment(cause: str, mean_square, figure: str) -> dict:
     return {"cause": cause, "label": label, "group": group, "colour": colour, "mean_square": mean_square,
             "figure": figure}
 
-
-def largest(head: dict, count: int = 2) -> list:
-    """The ``count`` largest segments of ``head`` (:func:`headline`) with a length, largest first."""
-    return sorted((s for s in head["segments"] if s["percent"] > 0), key=lambda s: -s["percent"])[:count]
