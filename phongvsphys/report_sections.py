@@ -170,9 +170,14 @@ def stand_in_xml(bsdf_id: str, plugin: dict | str) -> str:
 
     if not isinstance(plugin, dict):
         return str(plugin)
-    state = mi.parser.parse_dict(mi.parser.ParserConfig(mi.variant()), {"type": "scene", "stand_in": plugin})
-    element = ET.fromstring(mi.parser.write_string(state)).find("bsdf")
-    element.attrib.pop("name", None)
+    try:
+        state = mi.parser.parse_dict(mi.parser.ParserConfig(mi.variant()), {"type": "scene", "stand_in": plugin})
+        element = ET.fromstring(mi.parser.write_string(state)).find("bsdf")
+        element.attrib.pop("name", None)
+    except RuntimeError:
+        # Mitsuba 3.9's write_string cannot write a Python plugin's node (a physical material's
+        # ``phong`` stand-in): the same element, written from the dictionary.
+        element = _element_of("bsdf", plugin)
     element.set("id", bsdf_id)
     for node in element.iter():
         if node.tag in ("float", "rgb", "point", "vector", "spectrum") and node.get("value"):
@@ -182,6 +187,35 @@ def stand_in_xml(bsdf_id: str, plugin: dict | str) -> str:
                 pass  # a spectrum file name or "wavelength:value" pairs: as written
     ET.indent(element, space="  ")
     return ET.tostring(element, encoding="unicode")
+
+
+def _element_of(tag: str, plugin: dict, name: str | None = None):
+    """The Mitsuba XML element of a ``load_dict`` dictionary ``plugin`` (``tag``: ``bsdf``,
+    ``texture``, ...; ``name``: its property name inside its parent): numbers as ``float`` /
+    ``integer``, booleans, strings, ``{"type": "rgb", "value": ...}`` and 3-lists as ``rgb``,
+    nested plugins as ``texture`` children."""
+    import xml.etree.ElementTree as ET
+
+    element = ET.Element(tag, {"type": str(plugin["type"]), **({"name": name} if name else {})})
+    for key, value in plugin.items():
+        if key == "type":
+            continue
+        if isinstance(value, dict) and value.get("type") in ("rgb", "spectrum") and "value" in value:
+            values = value["value"] if isinstance(value["value"], (list, tuple)) else [value["value"]]
+            ET.SubElement(element, value["type"], name=key, value=" ".join(str(float(v)) for v in values))
+        elif isinstance(value, dict) and "type" in value:
+            element.append(_element_of("texture", value, key))
+        elif isinstance(value, bool):
+            ET.SubElement(element, "boolean", name=key, value=str(value).lower())
+        elif isinstance(value, int):
+            ET.SubElement(element, "integer", name=key, value=str(value))
+        elif isinstance(value, float):
+            ET.SubElement(element, "float", name=key, value=str(value))
+        elif isinstance(value, (list, tuple)):
+            ET.SubElement(element, "rgb", name=key, value=" ".join(str(float(v)) for v in value))
+        else:
+            ET.SubElement(element, "string", name=key, value=str(value))
+    return element
 
 
 def describe_residual(residual, prefix: str = "") -> str:
