@@ -157,25 +157,22 @@ def test_a_phong_stand_in_is_written_too_and_loads_as_its_dictionary():
     """A physical material's Phong stand-in: Mitsuba's writer cannot write the Python plugin's
     node (it crashed the report on metal_grazing); the element written from the dictionary
     loads and evaluates as the dictionary does."""
-    phongvsphys.set_variant("scalar_rgb")
+    phongvsphys.set_variant("llvm_ad_rgb")  # the report's variant, where the writer fails on phong
     plugin = {"type": "phong", "diffuse_reflectance": {"type": "rgb", "value": [0.05, 0.04, 0.03]},
               "specular_reflectance": {"type": "rgb", "value": [0.9, 0.7, 0.31234567]}, "exponent": 123.456789,
               "lobe": "blinn", "normalized": True}
-    try:
-        text = stand_in_xml("gold", plugin)
-        assert text.startswith('<bsdf type="phong" id="gold"') and "0.3123" in text and "123.5" in text
-        shown = mi.load_string(text.replace(' id="gold"', ' version="3.0.0"'))
-        original = mi.load_dict(plugin)
-        ctx = mi.BSDFContext()
-        for theta_i, theta_o in ((10, -12), (45, -40)):
-            si = mi.SurfaceInteraction3f()
-            si.wi = mi.Vector3f(np.sin(np.radians(theta_i)), 0, np.cos(np.radians(theta_i)))
-            si.sh_frame = mi.Frame3f(mi.Vector3f(0, 0, 1))
-            wo = mi.Vector3f(np.sin(np.radians(theta_o)), 0, np.cos(np.radians(theta_o)))
-            a, b = np.array(shown.eval(ctx, si, wo)), np.array(original.eval(ctx, si, wo))
-            assert np.allclose(a, b, rtol=2e-3), (theta_i, theta_o, a, b)
-    finally:
-        phongvsphys.set_variant("llvm_ad_rgb")
+    text = stand_in_xml("gold", plugin)
+    assert text.startswith('<bsdf type="phong" id="gold"') and "0.3123" in text and "123.5" in text
+    shown = mi.load_string(text.replace(' id="gold"', ' version="3.0.0"'))
+    original = mi.load_dict(plugin)
+    ctx = mi.BSDFContext()
+    for theta_i, theta_o in ((10, -12), (45, -40)):
+        si = mi.SurfaceInteraction3f()
+        si.wi = mi.Vector3f(float(np.sin(np.radians(theta_i))), 0.0, float(np.cos(np.radians(theta_i))))
+        si.sh_frame = mi.Frame3f(mi.Vector3f(0.0, 0.0, 1.0))
+        wo = mi.Vector3f(float(np.sin(np.radians(theta_o))), 0.0, float(np.cos(np.radians(theta_o))))
+        a, b = (np.array(bsdf.eval(ctx, si, wo)).ravel() for bsdf in (shown, original))
+        assert np.allclose(a, b, rtol=2e-3), (theta_i, theta_o, a, b)
 
 
 def test_a_residual_reads_rounded_with_round_off_as_zero():
