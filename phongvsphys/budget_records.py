@@ -189,6 +189,10 @@ def _json_safe(value):
     return " ".join(str(value).split())[:200]
 
 
+#: A Shapley player's name in the sentence, where its identifier does not read.
+_SHAPLEY_NAMES = {"radiometric": "the lecture's units (1/pi, light colour, area units)"}
+
+
 def _named(step: str) -> str:
     return step.replace("_", " ")
 
@@ -199,17 +203,22 @@ def describe(result: Budget) -> str:
     resolved and perceptible step, and the validation."""
     parts = []
     total = result.total or {}
+    def interval(record):
+        low, high = record.get("low"), record.get("high")
+        return f" (interval {low:.1f}-{high:.1f})" if low is not None and high is not None else ""
+
     if total.get("estimate") is not None:
-        matched = (total.get("matched_verdict") or {}).get("estimate")
-        beyond = f", {matched:.1f} after matching exposure" if matched is not None else ""
-        parts.append(f"The lecture's image is CIEDE2000 {total['estimate']:.1f} (RMS over the objects) from the "
-                     f"reference{beyond}")
+        verdict = total.get("matched_verdict") or {}
+        matched = verdict.get("estimate")
+        beyond = f", and {matched:.1f}{interval(verdict)} after matching exposure" if matched is not None else ""
+        parts.append(f"The lecture's image is CIEDE2000 {total['estimate']:.1f}{interval(total)} from the "
+                     f"reference (RMS over the objects){beyond}")
     shares = (result.shapley_detail.get("matched") or {}) if result.shapley_detail else {}
     if shares.get("total", 0.0) > 0 and shares.get("shares"):
         factor, share = max(shares["shares"].items(), key=lambda kv: kv[1])
-        parts.append(f"of what the hack's factors change beyond brightness, the largest part is {_named(factor)} "
-                     f"({100 * share:.0f}%, interval {100 * shares['low'][factor]:.0f}-"
-                     f"{100 * shares['high'][factor]:.0f}%)")
+        parts.append(f"beyond brightness, {100 * share:.0f}% (interval {100 * shares['low'][factor]:.0f}-"
+                     f"{100 * shares['high'][factor]:.0f}%) of what the lecture's model changes up to Mitsuba's direct "
+                     f"lighting is {_SHAPLEY_NAMES.get(factor, _named(factor))}")
     elif result.shapley_total > 0 and result.shapley:
         factor, share = max(result.shapley.items(), key=lambda kv: kv[1])
         parts.append(f"the largest Shapley share is {_named(factor)} ({100 * share:.0f}%)")
@@ -220,8 +229,8 @@ def describe(result: Budget) -> str:
     if found:
         largest = max(found, key=lambda c: matched(c)["value"])
         m = matched(largest)
-        parts.append(f"after matching exposure the largest resolved, perceptible step is {_named(largest['step'])} "
-                     f"(CIEDE2000 {m['value']:.2f}, interval {m['low']:.2f}-{m['high']:.2f})")
+        parts.append(f"the largest step that is resolved and perceptible after matching exposure is "
+                     f"{_named(largest['step'])} (CIEDE2000 {m['value']:.2f}, interval {m['low']:.2f}-{m['high']:.2f})")
     elif candidates:
         parts.append(f"after matching exposure no step is both resolved and perceptible at {result.spp} spp")
     verdict = ("the hack reproduces Mitsuba's direct lighting to within noise on every material"

@@ -85,3 +85,21 @@ def test_the_overview_cells_are_the_matched_chain_estimates():
     indirect = row["cells"][1]
     assert indirect["matched"] == pytest.approx(math.sqrt(40.0)) and indirect["verdict"] == "resolved, perceptible"
     assert row["cells"][2]["verdict"] == "not resolved at 16 spp" and row["cells"][2]["colour"] == UNRESOLVED
+
+
+def test_the_sentence_gives_the_totals_with_their_intervals_and_the_largest_matched_share():
+    from types import SimpleNamespace
+
+    from phongvsphys.budget_records import describe
+
+    budget = _budget()
+    total = {"estimate": 70.0, "low": 65.0, "high": 75.0,
+             "matched_verdict": {"estimate": 10.0, "low": 9.0, "high": 11.0}}
+    chain = [dict(c, matched={"ciede2000": c["matched"]["ciede2000"]}) for c in budget["chain"]]
+    result = SimpleNamespace(total=total, shapley_detail=budget["shapley_detail"], shapley_total=1.0, shapley={},
+                             chain=chain, spp=16, validation=SimpleNamespace(passed=True))
+    text = describe(result)
+    assert text.startswith("The lecture's image is CIEDE2000 70.0 (interval 65.0-75.0) from the reference")
+    assert "and 10.0 (interval 9.0-11.0) after matching exposure" in text
+    assert "beyond brightness, 60% (interval 59-61%)" in text and "is inverse square" in text
+    assert "is indirect (CIEDE2000 6.32, interval 5.69-6.96)" in text  # the largest resolved, perceptible step
