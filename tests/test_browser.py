@@ -351,3 +351,15 @@ def test_a_filmstrip_frame_compares_its_step_with_the_one_before(page):
     from selenium.webdriver.support.ui import Select
     Select(section.find_element("css selector", ".step-a")).select_by_visible_text("lecture")
     Select(section.find_element("css selector", ".step-b")).select_by_visible_text("fresnel")
+
+
+@pytest.mark.slow
+def test_the_overview_header_has_one_column_per_cell(page):
+    """The header row: the scene, the headline, then each step once, above its cells."""
+    driver, out = page
+    steps = list(json.loads((out / "report.json").read_text())["steps"])[1:]
+    header = driver.find_elements("css selector", "table.overview tr")[0].find_elements("css selector", "th")
+    assert [h.text.replace(" ", "_") for h in header[2:]] == steps
+    assert len(header) == 2 + len(steps) and header[1].text.startswith("lecture \u2192 reference")
+    first = driver.find_elements("css selector", "table.overview tr")[1].find_elements("css selector", "td")
+    assert len(first) == len(header)
