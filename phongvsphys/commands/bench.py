@@ -73,5 +73,4 @@ def register(app: typer.Typer) -> None:
             from ..bench_budget import format_budget_report, run_budget_benchmark
             figures["budget"] = run_budget_benchmark()
         typer.echo(json.dumps(figures, indent=2) if json_output else format_report(figures) + (
-            "
-" + format_budget_report(figures["budget"]) if budget else ""))
+            "\n" + format_budget_report(figures["budget"]) if budget else ""))
