@@ -211,7 +211,7 @@ def _coalition_terms(pair, target, squared) -> "verdicts.Terms":
 def _shapley(renderers, estimator: Estimator, masks: Masks) -> dict:
     """Shapley shares of the hack's factors, raw and exposure-matched, with intervals.
 
-    ``renderers``: the two seeds' :class:`~phongvsphys.render.lecture.LectureRenderer`; every
+    ``renderers``: the two seeds' :class:`~phongvsphys.render.lecture.LectureRenderer` (any iterable); every
     combination is rendered by both; a coalition's distance is the unbiased mean squared
     CIEDE2000 of its image to the all-factors image over the objects
     (:func:`phongvsphys.verdicts.estimator_terms`), its noise replicates drawn with one set of
@@ -277,23 +277,39 @@ def budget(scene, width: int | None = None, height: int | None = None, spp: int 
         return LectureRenderer(phong_scene, spp=int(spp_), seed=seed_, area_samples=area_samples,
                                env_samples=env_samples, **prepared.lecture)
 
+    spp_shapley = source.spp if shapley_spp is None else min(int(shapley_spp), source.spp)
+    chains = [HACK_STEPS[1:k + 1] for k in range(len(HACK_STEPS))]
+    # One seed's renderer at a time: a G-buffer of 256 x 256 x 64 rays holds about 0.8 GB, and
+    # after its chain only the Shapley renders (at their own spp, unless it is this one) need it.
     t0 = time.perf_counter()
-    renderers = [lecture_renderer(source.spp, s) for s in seeds]
+    first = lecture_renderer(source.spp, seeds[0])
     timings["gbuffer"] = time.perf_counter() - t0
     # The pixels every figure is a mean over depend on the scene only, not on the seeds: a mask
     # that moved with the seed would make the estimates vary by more than their noise.
     # At the budget's default (spp, first seed) that is the first seed's renderer itself (the same
     # G-buffer, bit for bit): made once.
-    fixed = renderers[0] if (source.spp, seeds[0]) == (MASK_SPP, MASK_SEED) else lecture_renderer(MASK_SPP, MASK_SEED)
+    fixed = first if (source.spp, seeds[0]) == (MASK_SPP, MASK_SEED) else lecture_renderer(MASK_SPP, MASK_SEED)
     masks = masks_of(fixed)
     if not masks.objects.any():
         # Every figure is a mean over the object pixels: without one there is nothing to compare.
         raise ValueError(f"no object of {source.label} is visible from its camera (every pixel is background "
                          f"or an emitter): nothing to compare")
+    # One white for every figure (below), from the fixed seed's full hack: render_combinations' images
+    # do not depend on which combinations share a launch, so at the default it is the chain's last image.
+    full_fixed = None if fixed is first else fixed.render_combinations([HACK_STEPS[1:]])[0]
+    del fixed
     t0 = time.perf_counter()
-    # All the hack's steps in one kernel per material and seed, sharing the G-buffer and random numbers.
-    chains = [HACK_STEPS[1:k + 1] for k in range(len(HACK_STEPS))]
-    hack = [r.render_combinations(chains) for r in renderers]
+    # All the hack's steps in one kernel per material and batch, sharing the G-buffer and random numbers.
+    hack = [first.render_combinations(chains)]
+    renderers = [first] if spp_shapley == source.spp else []
+    del first
+    started_second = time.perf_counter()
+    second = lecture_renderer(source.spp, seeds[1])
+    timings["gbuffer"] += time.perf_counter() - started_second
+    hack.append(second.render_combinations(chains))
+    renderers = renderers + [second] if renderers else []
+    del second
+    full_fixed = hack[0][-1] if full_fixed is None else full_fixed
     each = (time.perf_counter() - t0) / len(HACK_STEPS)
     steps = [Step(name, STEPS[name], (hack[0][i], hack[1][i]), each) for i, name in enumerate(HACK_STEPS)]
     say(f"{' -> '.join(HACK_STEPS)}: {each * len(HACK_STEPS):.2f} s")
@@ -308,9 +324,6 @@ def budget(scene, width: int | None = None, height: int | None = None, spp: int 
     # One white for every figure: the 99th percentile of the full hack's luminance over the objects,
     # from the fixed seed (a percentile of highlights moves with the seed, and with it every figure);
     # the lecture's brighter units then read above L* 100.
-    # (render_combinations' images do not depend on which combinations share a launch: the chain's
-    # last image is that render.)
-    full_fixed = hack[0][-1] if fixed is renderers[0] else fixed.render_combinations([HACK_STEPS[1:]])[0]
     white = metrics.reference_white(full_fixed, masks.objects)
     estimator = Estimator(masks, int(seed), white)
     reference = steps[-1].renders
@@ -331,8 +344,8 @@ def budget(scene, width: int | None = None, height: int | None = None, spp: int 
     timings["metrics"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    spp_shapley = source.spp if shapley_spp is None else min(int(shapley_spp), source.spp)
-    shapley_renderers = renderers if spp_shapley == source.spp else [lecture_renderer(spp_shapley, s) for s in seeds]
+    # A generator: each seed's Shapley G-buffer is made when its renders start and freed after.
+    shapley_renderers = renderers or (lecture_renderer(spp_shapley, s) for s in seeds)
     shapley = _shapley(shapley_renderers, estimator, masks)
     timings["shapley"] = time.perf_counter() - t0
     timings["total"] = time.perf_counter() - started

@@ -133,10 +133,10 @@ class LectureRenderer:
 
 
     #: Shading lanes (rays x combinations) per launch of :meth:`render_combinations`, at most:
-    #: it bounds the memory of a launch (tens of bytes per lane in the kernel's intermediates),
-    #: so that 128 combinations at 256 x 256 x 16 rays (134 M lanes) stay within a few hundred
-    #: MB; fewer lanes would only add launches.
-    MAX_LANES = 1 << 22
+    #: it bounds the memory of a launch (the kernel's intermediates, shadow rays included).
+    #: Measured on 32 Shapley combinations of the Cornell box at 256 x 256 x 16 rays (2 cores):
+    #: 2^22 lanes 15.5 s and 560 MB above the G-buffer, 2^20 lanes 12.4 s and 190 MB.
+    MAX_LANES = 1 << 20
 
     def render_combinations(self, combinations, monte_carlo: bool = True) -> list:
         """One image per combination of factors (each a collection of factor names), shaded in
