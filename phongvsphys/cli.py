@@ -86,6 +86,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with terminate_as_interrupt() as signals, warnings.catch_warnings():
             warnings.showwarning = one_line_warning
+            # Dask's client, torn down by Ctrl-C mid-call, leaves coroutines unawaited; Python
+            # warns at garbage collection. It says nothing about the user's work.
+            warnings.filterwarnings("ignore", message="coroutine .* was never awaited", category=RuntimeWarning)
             status = app(args=argv, prog_name="phongvsphys", standalone_mode=False)
     except BaseException as exc:  # noqa: B036 - every path below either returns a status or re-raises
         interrupt = interrupt_in(exc) or (exc if isinstance(exc, Abort) else None)
