@@ -52,6 +52,8 @@ VALIDATION_ALPHA = 1e-3
 AGREEMENT = 1e-4
 #: Blocks with fewer pixels of the mask than this do not enter the validation's test.
 MIN_BLOCK_PIXELS = 8
+#: Blocks darker than this fraction of their set's median block (per channel) are not tested.
+DARK_FRACTION = 0.05
 #: A set of pixels with fewer blocks than this is not tested: from so few blocks neither the
 #: noise's block correlation nor its heavy tail (rare bright samples) can be estimated.
 MIN_BLOCKS = 8
@@ -231,7 +233,7 @@ class BlockTest:
     """The per-block test of two renderers on one set of pixels.
 
     ``statistic``: per channel, the sum over blocks of (block mean difference / its standard
-    error)^2; ``blocks``: blocks tested; ``p_value``: the smallest channel's p-value of the
+    error)^2; ``blocks``: blocks tested (the fewest of the three channels); ``p_value``: the smallest channel's p-value of the
     chi-square with ``blocks`` degrees of freedom, times 3 (Bonferroni over the channels);
     ``bias``: per channel, the relative difference of the two renderers' sums; ``detectable``:
     the relative bias of the whole set the test detects half the time at ``alpha``; ``tested``:
@@ -272,8 +274,12 @@ def block_test(test, reference, blocks: Blocks, alpha: float) -> BlockTest:
     difference = 0.5 * ((t1 - r1) + (t2 - r2))
     noise = 0.5 * ((t1 - r1) - (t2 - r2))
     counts = blocks.sums(np.ones(len(difference)))
-    enough = counts >= MIN_BLOCK_PIXELS
     level = blocks.sums(0.5 * (r1 + r2).T) / np.maximum(counts, 1.0)
+    # A block far darker than the set's typical one (a deep penumbra) is lit by rare samples:
+    # two seeds cannot estimate its heavy-tailed noise, so it is not tested.
+    enough = counts >= MIN_BLOCK_PIXELS
+    typical = np.array([np.median(row[enough]) if enough.any() else 0.0 for row in level])
+    enough = enough & (level >= DARK_FRACTION * typical[:, None])
     noise_sums = blocks.sums(noise.T)
     pixel_var = blocks.sums(np.square(noise.T))
     rho = np.maximum(np.sum(noise_sums ** 2, axis=-1) / np.maximum(np.sum(pixel_var, axis=-1), 1e-300), 1.0)
@@ -286,17 +292,18 @@ def block_test(test, reference, blocks: Blocks, alpha: float) -> BlockTest:
     variance = np.maximum(variance, pooled[:, None] * level ** 2) + (AGREEMENT * level) ** 2
     mean_difference = blocks.sums(difference.T) / np.maximum(counts, 1.0)
     z2 = np.where(enough & (variance > 0), mean_difference ** 2 / np.where(variance > 0, variance, 1.0), 0.0)
-    dof = int(enough.sum())
+    dofs = enough.sum(axis=-1)  # blocks tested, per channel
+    dof = int(dofs.min())
     statistic = tuple(float(s) for s in z2.sum(axis=-1))
-    p_value = min(1.0, 3.0 * min(_chi_square_tail(s, dof) for s in statistic)) if dof else 1.0
+    p_value = min(1.0, 3.0 * min(_chi_square_tail(s, int(d)) for s, d in zip(statistic, dofs))) if dof else 1.0
     totals = np.sum(0.5 * (r1 + r2), axis=0)
     bias = tuple(float((np.sum(difference[:, c])) / totals[c]) if totals[c] > 0 else 0.0 for c in range(3))
     # Noncentrality of a relative bias beta: beta^2 sum_b (level_b / sd_b)^2; detected half the
     # time when it moves the statistic to the critical value (normal approximation).
     sensitivity = np.where(enough & (variance > 0), level ** 2 / np.where(variance > 0, variance, 1.0), 0.0).sum(-1)
-    critical = NormalDist().inv_cdf(1.0 - alpha / 3.0) * math.sqrt(2.0 * dof) if dof else None
-    best = float(sensitivity.max()) if dof else 0.0
-    detectable = math.sqrt(critical / best) if dof and best > 0 else None
+    best = int(np.argmax(sensitivity))
+    critical = NormalDist().inv_cdf(1.0 - alpha / 3.0) * math.sqrt(2.0 * dofs[best]) if dof else None
+    detectable = math.sqrt(critical / sensitivity[best]) if dof and sensitivity[best] > 0 else None
     if dof < MIN_BLOCKS:
         return BlockTest(statistic, dof, 1.0, bias, None, tested=False)
     return BlockTest(statistic, dof, float(p_value), bias, detectable)
