@@ -68,7 +68,8 @@ def shares_with_intervals(players, distance: dict, deviations, confidence: float
     d = np.array([distance[c] for c in coalitions])
     values_of = lambda dist: dist[..., :1] - dist  # noqa: E731  v(S) = d(empty) - d(S)
     # The point estimate pairs each marginal contribution exactly (a null player gets exactly 0).
-    phi = [shapley_values(players, lambda c: distance[frozenset()] - distance[c])[p] for p in players]
+    exact = shapley_values(players, lambda c: distance[frozenset()] - distance[c])
+    phi = [exact[p] for p in players]
     total = float(d[0])
     replicas = (d[None, :] + np.asarray(deviations))
     phi_r = values_of(replicas) @ matrix.T
