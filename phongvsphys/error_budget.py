@@ -194,18 +194,9 @@ def render_step(scene, step: str, width: int | None = None, height: int | None =
 
 
 #: Coalitions whose estimator terms are computed together (a bound on the float64 temporaries
-#: of CIEDE2000: 16 x the object pixels x ~30 arrays).
+#: of CIEDE2000: 16 x the object pixels x ~30 arrays); each batch is reduced to its block
+#: statistics before the next, so the Shapley figures hold no per-pixel terms of all 128.
 COALITION_BATCH = 16
-
-
-def _coalition_terms(pair, target, squared) -> "verdicts.Terms":
-    """:func:`phongvsphys.verdicts.estimator_terms` of every coalition ((coalitions, P, 3)
-    arrays), :data:`COALITION_BATCH` coalitions at a time: the same terms, in bounded memory."""
-    parts = [verdicts.estimator_terms(tuple(p[i:i + COALITION_BATCH] for p in pair),
-                                      tuple(t[i:i + COALITION_BATCH] for t in target), squared)
-             for i in range(0, len(pair[0]), COALITION_BATCH)]
-    return verdicts.Terms(*(np.concatenate([getattr(part, name) for part in parts])
-                            for name in ("value", "linear", "noise")))
 
 
 def _shapley(renderers, estimator: Estimator, masks: Masks) -> dict:
@@ -217,27 +208,36 @@ def _shapley(renderers, estimator: Estimator, masks: Masks) -> dict:
     (:func:`phongvsphys.verdicts.estimator_terms`), its noise replicates drawn with one set of
     bootstrap weights for all coalitions (so the shares' intervals keep their correlations).
     """
+    import drjit as dr
+
     players = SHAPLEY_PLAYERS
     coalitions, _ = shapley_matrix(players)
     factor_sets = [[f for player in c for f in PLAYER_FACTORS.get(player, (player,))] for c in coalitions]
-    images = [r.render_combinations(factor_sets) for r in renderers]
+    images = []
+    for renderer in renderers:
+        images.append([estimator.pixels((image,))[0] for image in renderer.render_combinations(factor_sets)])
+        del renderer
+        dr.flush_malloc_cache()  # the renders' buffers back to the system before NumPy's terms below
     full_index = coalitions.index(frozenset(players))
-    full = (images[0][full_index], images[1][full_index])
-    full_mean = 0.5 * (full[0] + full[1])
+    target = (images[0][full_index], images[1][full_index])
+    full_mean = 0.5 * (target[0] + target[1])
+    objects = np.ones(full_mean.shape[0], dtype=bool)  # the pixels are the objects' already
     squared = verdicts.squared_ciede2000(estimator.white)
     out = {}
-    first = np.stack([estimator.pixels((image,))[0] for image in images[0]])   # (coalitions, P, 3)
-    second = np.stack([estimator.pixels((image,))[0] for image in images[1]])
-    target = tuple(np.broadcast_to(p, first.shape) for p in estimator.pixels(full))
     for mode in ("raw", "matched"):
-        pair = (first, second)
-        if mode == "matched":
-            scales = np.array([metrics.exposure_scale(full_mean, 0.5 * (a + b), masks.objects) or 1.0
-                               for a, b in zip(images[0], images[1])], dtype=np.float32)[:, None, None]
-            pair = (first * scales, second * scales)
-        terms = _coalition_terms(pair, target, squared)
-        deviations = verdicts.replicate_deviations(terms, estimator.blocks, estimator.rng)
-        distance = dict(zip(coalitions, np.mean(terms.value, axis=-1, dtype=np.float64).tolist()))
+        parts = []
+        for first in range(0, len(coalitions), COALITION_BATCH):
+            a = np.stack(images[0][first:first + COALITION_BATCH])  # (batch, P, 3)
+            b = np.stack(images[1][first:first + COALITION_BATCH])
+            if mode == "matched":
+                scales = np.array([metrics.exposure_scale(full_mean[:, None], 0.5 * (x + y)[:, None], objects[:, None])
+                                   or 1.0 for x, y in zip(a, b)], dtype=np.float32)[:, None, None]
+                a, b = a * scales, b * scales
+            terms = verdicts.estimator_terms((a, b), tuple(np.broadcast_to(t, a.shape) for t in target), squared)
+            parts.append(verdicts.BlockStatistics.of(terms, estimator.blocks))
+        stats = verdicts.BlockStatistics.concatenate(parts)
+        deviations = verdicts.replicate_deviations(stats, estimator.blocks, estimator.rng)
+        distance = dict(zip(coalitions, stats.mean.tolist()))
         out[mode] = shares_with_intervals(players, distance, deviations, verdicts.CONFIDENCE)
     return out
 

@@ -159,27 +159,59 @@ def squared_relative(luminance):
     return squared
 
 
-def replicate_deviations(terms: Terms, blocks: Blocks, rng, replicates: int = REPLICATES) -> np.ndarray:
+@dataclass(frozen=True)
+class BlockStatistics:
+    """What the bootstrap of :func:`replicate_deviations` needs of some :class:`Terms`, reduced
+    over their pixels (so that many images' terms need not be held at once): per leading index,
+    ``mean`` (the mean of ``value``), ``linear`` (per-block sums of ``L``, (..., blocks)),
+    ``pixel_linear`` (the sum of ``L^2`` over the pixels), ``noise`` (per-block sums of
+    ``N^2``), and ``pixels``, how many pixels they reduce."""
+
+    mean: np.ndarray
+    linear: np.ndarray
+    pixel_linear: np.ndarray
+    noise: np.ndarray
+    pixels: int
+
+    @classmethod
+    def of(cls, terms: Terms, blocks: Blocks) -> "BlockStatistics":
+        """The statistics of ``terms`` ((..., P) arrays) over ``blocks``."""
+        return cls(mean=np.mean(terms.value, axis=-1, dtype=np.float64), linear=blocks.sums(terms.linear),
+                   pixel_linear=np.sum(np.square(terms.linear, dtype=np.float64), axis=-1),
+                   noise=blocks.sums(np.square(terms.noise, dtype=np.float64)), pixels=int(terms.value.shape[-1]))
+
+    @classmethod
+    def concatenate(cls, parts) -> "BlockStatistics":
+        """The statistics of several sets of terms of the same pixels, along the first axis."""
+        parts = list(parts)
+        return cls(*(np.concatenate([getattr(p, n) for p in parts]) for n in ("mean", "linear", "pixel_linear",
+                                                                            "noise")), pixels=parts[0].pixels)
+
+
+def replicate_deviations(terms, blocks: Blocks, rng, replicates: int = REPLICATES) -> np.ndarray:
     """Bootstrap replicates (R, ...) of the noise of the mean of ``terms.value`` over the
     blocks (see the module docstring). One draw of the weights serves every leading index of
     ``terms``, so that functions of several means (the Shapley shares) keep their correlations.
-    ``rng``: a :class:`numpy.random.Generator`.
+    ``terms``: :class:`Terms`, or their :class:`BlockStatistics`; ``rng``: a
+    :class:`numpy.random.Generator`.
     """
-    pixels = terms.value.shape[-1]
-    if pixels == 0 or blocks.count == 0:
-        return np.zeros((replicates,) + terms.value.shape[:-1])
-    linear = blocks.sums(terms.linear)
-    pixel_linear = np.sum(np.square(terms.linear, dtype=np.float64), axis=-1)
+    stats = terms if isinstance(terms, BlockStatistics) else BlockStatistics.of(terms, blocks)
+    shape = stats.mean.shape
+    if stats.pixels == 0 or blocks.count == 0:
+        return np.zeros((replicates,) + shape)
+    linear, pixel_linear = stats.linear, stats.pixel_linear
     # How much larger a block's noise is than its pixels' (the filter correlates neighbours).
     rho = np.where(pixel_linear > 0, np.sum(linear ** 2, axis=-1) / np.where(pixel_linear > 0, pixel_linear, 1.0),
                    1.0)
-    quadratic = np.sqrt(np.maximum(rho, 1.0)[..., None] * blocks.sums(np.square(terms.noise, dtype=np.float64)))
-    xi = rng.choice((-1.0, 1.0), size=(replicates, blocks.count))  # Rademacher weights (Liu 1988)
-    zeta = rng.standard_normal((replicates, blocks.count))
+    quadratic = np.sqrt(np.maximum(rho, 1.0)[..., None] * stats.noise)
+    # Rademacher weights (Liu 1988) and Gaussian ones, drawn in float32 (half the time of float64;
+    # the replicates' own noise is far above its rounding).
+    xi = rng.integers(0, 2, size=(replicates, blocks.count), dtype=np.int8).astype(np.float32) * 2.0 - 1.0
+    zeta = rng.standard_normal((replicates, blocks.count), dtype=np.float32)
     flat_l = linear.reshape(-1, blocks.count)
     flat_q = quadratic.reshape(-1, blocks.count)
-    out = (xi @ flat_l.T + zeta @ flat_q.T) / pixels
-    return out.reshape((replicates,) + terms.value.shape[:-1])
+    out = (xi @ flat_l.T + zeta @ flat_q.T) / stats.pixels
+    return out.reshape((replicates,) + shape)
 
 
 @dataclass(frozen=True)

@@ -52,13 +52,13 @@ def occluded_environment(mat, surface, radiance, context):
     samples = context.env_samples
     count = surface.count
     pair = dr.arange(mi.UInt32, count * samples)
-    point_index = pair // dr.opaque(mi.UInt32, samples)
+    point_index = pair // samples  # a literal divisor: no integer division per sample (see _AreaPairs)
     p = dr.gather(mi.Point3f, surface.position, point_index)
     n = dr.gather(mi.Vector3f, surface.normal, point_index)
     geometric_n = dr.gather(mi.Vector3f, surface.geometric_normal, point_index)
     v = dr.gather(mi.Vector3f, surface.view, point_index)
     ids = dr.gather(mi.UInt32, context.point_ids(count), point_index) * samples + \
-        (pair - point_index * dr.opaque(mi.UInt32, samples))
+        (pair - point_index * samples)
     rng_choice = context.random_1d(ids, stream=context.next_stream())
     sample = context.random_2d(ids, stream=context.next_stream())
 

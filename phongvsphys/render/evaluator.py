@@ -39,7 +39,8 @@ def _check_inputs(material, lights, convention):
 
 
 def shade(position, normal, eye, material, lights, convention="lecture", visibility=None, *,
-          seed=None, env_samples=4, environment=None, lanes=None, reflectance=None, geometric_normal=None):
+          seed=None, env_samples=4, environment=None, lanes=None, reflectance=None, geometric_normal=None,
+          part="all"):
     """The colour leaving N surface points towards the eye, under ``lights``.
 
     Parameters:
@@ -73,6 +74,10 @@ def shade(position, normal, eye, material, lights, convention="lecture", visibil
     - ``reflectance``: optional per-point ``k_d`` / ``k_s`` / ``k_a`` (``"diffuse"``,
       ``"specular"``, ``"ambient"`` -> ``mi.Color3f`` of width N, e.g. a texture evaluated at
       each point) in place of the material's constants.
+    - ``part``: ``"all"`` (default) the whole sum; ``"ambient"`` its ambient term (with the
+      material's emission) alone, ``"lights"`` the lights' terms alone (a :class:`Factors`
+      convention only: its two parts add up to the whole, and each reads only the factors of
+      :data:`~phongvsphys.render.factors.TERM_FACTORS`).
 
     Returns RGB of the same kind as ``position``: a NumPy ``(N, 3)`` float32 array or an
     (unevaluated) ``mi.Color3f``.
@@ -147,10 +152,18 @@ def shade(position, normal, eye, material, lights, convention="lecture", visibil
     factors = conv.factors if isinstance(conv, ChainConvention) else Factors()
     if lanes is not None and not isinstance(conv, ChainConvention):
         raise ValueError("lanes (one combination of factors per point) need a Factors convention")
+    if part not in ("all", "ambient", "lights"):
+        raise ValueError(f"part must be 'all', 'ambient' or 'lights', got {part!r}")
+    if part != "all" and not isinstance(conv, ChainConvention):
+        raise ValueError("a part of the sum needs a Factors convention (OpenGL's clamps the whole sum)")
     context = _Context(_Switches(factors, lanes), visibility, seed, int(env_samples), environment)
 
-    result = conv.ambient(mat, surface, [light for light in lights if light.is_ambient], context)
-    for light in lights:  # a loop over lights, not over points; each light picks its term of the convention
+    result = dr.zeros(mi.Color3f, count)
+    if part != "lights":
+        context.start_term(0)
+        result = conv.ambient(mat, surface, [light for light in lights if light.is_ambient], context)
+    for index, light in enumerate(lights if part != "ambient" else ()):  # a loop over lights, not points
+        context.start_term(index + 1)  # each term's random streams are its own, whichever parts are shaded
         result = result + light.reflected(conv, mat, surface, context)
     result = dr.select(valid, conv.finish(result), 0.0)
     if numpy_in:

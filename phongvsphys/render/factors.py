@@ -97,6 +97,23 @@ class Factors:
         return tuple(n for n in self.names() if getattr(self, n))
 
 
+#: The factors each part of :func:`~phongvsphys.render.evaluator.shade`'s sum reads: its
+#: ambient term (with the material's emission: ``area_units`` shows an emitting surface), and
+#: the lights' terms. The image of a combination of factors is the sum of the two parts' images,
+#: so the error budget renders each part once per distinct combination of the factors it reads
+#: (the 128 Shapley combinations become 8 + 32 part images); ``tests/test_render_parts.py``
+#: checks that no other factor changes a part.
+TERM_FACTORS = {
+    "ambient": frozenset({"area_units", "environment", "occlusion"}),
+    "lights": frozenset({"lambert_pi", "light_colour", "area_units", "inverse_square", "normalised_lobe",
+                         "shadows", "light_shapes"}),
+}
+#: The factors that move a shadow ray: ``light_shapes`` (an area light's centre or its sample
+#: points). No other factor changes which rays are traced, so a combination's visibility is
+#: one of 2 traced once per ray (:class:`~phongvsphys.render.gbuffer.TracedOnce`).
+RAY_FACTORS = ("light_shapes",)
+
+
 class FactorLanes:
     """Many combinations of factors in one :func:`shade` call: one flag per point and factor.
 

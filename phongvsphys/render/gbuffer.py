@@ -157,3 +157,70 @@ def make_visibility(scene):
         return ~scene.ray_test(ray, ray.maxt > 0.0)
 
     return visibility
+
+
+class TracedOnce:
+    """Shadow rays traced once per shading point and replayed for every combination of factors.
+
+    The error budget shades each ray under many combinations of factors
+    (:meth:`~phongvsphys.render.lecture.LectureRenderer.render_combinations`); only the
+    :data:`~phongvsphys.render.factors.RAY_FACTORS` change which shadow rays a combination
+    traces. :meth:`record` runs one :func:`~phongvsphys.render.evaluator.shade` over the
+    ``width`` points per *variant* (one setting of those factors) with ``visibility`` and keeps
+    every visibility it asks for, in call order; :meth:`replay` then answers the same calls of a
+    shade over ``combinations x width`` lanes by a gather, each lane from its variant's record.
+    Dr.Jit evaluates only what the records need, so :meth:`record` costs the shadow rays alone.
+
+    Parameters: ``visibility``, the tracing callable (:func:`make_visibility`); ``width``, the
+    shading points of one combination.
+    """
+
+    def __init__(self, visibility, width: int):
+        self.visibility, self.width = visibility, int(width)
+        self.records: list = []
+        self.variants = 0
+
+    def record(self, shade_variants, variants: int):
+        """Call ``shade_variants(recorder)`` (a shade over ``variants x width`` lanes, variant-major,
+        that passes ``recorder`` as its visibility) and keep what it traces."""
+        import drjit as dr
+        import mitsuba as mi
+
+        def recorder(points, to_light, distance, normals=None):
+            visible = mi.Bool(self.visibility(points, to_light, distance, normals=normals))
+            self.records.append(visible)
+            return visible
+
+        self.records, self.variants = [], int(variants)
+        shade_variants(recorder)
+        if self.records:
+            dr.eval(*self.records)
+
+    def replay(self, record_lane):
+        """A visibility callable for a shade over ``len(record_lane)`` lanes whose lane ``l`` is
+        the recorded lane ``record_lane[l]`` (``mi.UInt32``: ``variant * width + point``); its
+        calls must be those of :meth:`record`, in order."""
+        import drjit as dr
+        import mitsuba as mi
+
+        calls = iter(range(len(self.records)))
+        lanes = dr.width(record_lane)
+
+        def replayed(points, to_light, distance, normals=None):
+            call = next(calls, None)
+            entries = dr.width(points)
+            per_lane = entries // lanes if lanes else 0  # an area light's samples, the environment's directions
+            if call is None or entries != lanes * per_lane or \
+                    self.records_width(call) != self.variants * self.width * per_lane:
+                raise RuntimeError("a replayed shade asked for other shadow rays than the recorded one")
+            entry = dr.arange(mi.UInt32, entries)
+            lane = entry // per_lane  # a literal divisor: a multiply and a shift, not a division per entry
+            index = dr.gather(mi.UInt32, record_lane, lane) * per_lane + (entry - lane * per_lane)
+            return dr.gather(mi.Bool, self.records[call], index)
+
+        return replayed
+
+    def records_width(self, call: int) -> int:
+        import drjit as dr
+
+        return dr.width(self.records[call])

@@ -133,73 +133,151 @@ class LectureRenderer:
 
 
     #: Shading lanes (rays x combinations) per launch of :meth:`render_combinations`, at most:
-    #: it bounds the memory of a launch (the kernel's intermediates, shadow rays included).
-    #: Measured on 32 Shapley combinations of the Cornell box at 256 x 256 x 16 rays (2 cores):
-    #: 2^22 lanes 15.5 s and 560 MB above the G-buffer, 2^20 lanes 12.4 s and 190 MB.
+    #: it bounds the memory of a launch (the kernel's intermediates).
+    #: Measured on 32 Shapley combinations of the Cornell box at 256 x 256 x 16 rays (2 cores),
+    #: when each lane traced its own shadow rays: 2^22 lanes 15.5 s and 560 MB above the
+    #: G-buffer, 2^20 lanes 12.4 s and 190 MB.
     MAX_LANES = 1 << 20
 
-    def render_combinations(self, combinations, monte_carlo: bool = True) -> list:
-        """One image per combination of factors (each a collection of factor names), shaded in
-        one kernel per material and batch of combinations: the G-buffer's rays are replicated
-        once per combination of the batch and each copy carries its own flags
+    def render_combinations(self, combinations, monte_carlo: bool = True, trace_once: bool = True) -> list:
+        """One image per combination of factors (each a collection of factor names).
+
+        The image of a combination is the sum of two parts (:data:`~phongvsphys.render.factors.TERM_FACTORS`):
+        the ambient term, which reads only the ambient factors, and the lights' terms; each part
+        is shaded once per distinct combination of the factors it reads, in one kernel per
+        material and batch of combinations: the G-buffer's rays are replicated once per
+        combination of the batch and each copy carries its own flags
         (:class:`~phongvsphys.render.factors.FactorLanes`); a batch holds at most
         :attr:`MAX_LANES` lanes (at least one combination). Copies of a ray draw the same random
         numbers in every combination and batch (common random numbers: they are keyed by the
         ray, not the lane), and each pixel is the mean of its ``spp`` consecutive rays (box
-        filter) summed in a fixed order, so the images do not depend on the batching."""
+        filter) summed in a fixed order, so the images do not depend on the batching.
+
+        ``monte_carlo``: as for :func:`render_hack`; ``trace_once``: trace each ray's shadow rays
+        once per setting of the :data:`~phongvsphys.render.factors.RAY_FACTORS` and replay them
+        for every combination (:class:`~phongvsphys.render.gbuffer.TracedOnce`; the same
+        images); ``False`` traces them in every lane.
+        """
+        from .factors import TERM_FACTORS, Factors
+
+        combinations = [Factors.from_names(c) for c in combinations]
+        if not combinations:
+            return []
+        gb = self.gbuffer
+        images = np.zeros((len(combinations), gb.height, gb.width, 3), dtype=np.float32)
+        for part, reads in TERM_FACTORS.items():
+            keys = [frozenset(c.on()) & reads for c in combinations]
+            distinct = list(dict.fromkeys(keys))
+            rendered = self._render_part(part, distinct, monte_carlo, trace_once)
+            images += rendered[[distinct.index(k) for k in keys]]
+        return list(images)
+
+    def _members(self):
+        """(material, textures, ray indices) of each group of shapes shaded together, with rays."""
+        import drjit as dr
+        import mitsuba as mi
+
+        from .factors import Factors
+
+        gb = self.gbuffer
+        members = []
+        for material, textures, shape_indices in self._groups(Factors(traced=True)):
+            mask = dr.zeros(mi.Bool, dr.width(gb.shape_index))
+            for i in shape_indices:
+                mask |= gb.shape_index == i
+            rays = dr.compress(mask)
+            if dr.width(rays) > 0:
+                members.append((material, textures, rays))
+        return members
+
+    def _shade_lanes(self, part, group, member, batch, visibility_of, mc_seed):
+        """:func:`shade`'s ``part`` of one material's rays once per combination of ``batch``
+        (combination-major lanes): ``(colour, combination, ray)`` per lane; ``visibility_of``
+        maps the lanes' flags (factor name -> ``mi.Bool``) and points (index into ``rays``) to the
+        visibility callable."""
         import drjit as dr
         import mitsuba as mi
 
         from .evaluator import shade
         from .factors import FactorLanes, Factors
 
-        combinations = [Factors.from_names(c) for c in combinations]
-        count = len(combinations)
-        if count == 0:
-            return []
+        material, textures, rays = member
+        gb, width = self.gbuffer, dr.width(rays)
+        table = {name: mi.Bool([getattr(c, name) for c in batch]) for name in Factors.names()}
+        lane = dr.arange(mi.UInt32, width * len(batch))
+        combination = lane // dr.opaque(mi.UInt32, width)
+        ray = dr.gather(mi.UInt32, rays, lane - combination * dr.opaque(mi.UInt32, width))
+        flags = {n: dr.gather(mi.Bool, f, combination) for n, f in table.items()}
+        point = lane - combination * dr.opaque(mi.UInt32, width)
+        colour = shade(dr.gather(mi.Point3f, gb.position, ray), dr.gather(mi.Vector3f, gb.normal, ray),
+                       dr.gather(mi.Point3f, gb.eye, ray), material, self.lights,
+                       convention=Factors(traced=True), visibility=visibility_of(flags, point),
+                       geometric_normal=dr.gather(mi.Vector3f, gb.geometric_normal, ray),
+                       seed=None if mc_seed is None else mc_seed + 31 * group, env_samples=self.env_samples,
+                       environment=self.environment, lanes=FactorLanes(flags, ray),
+                       reflectance=self._reflectance(textures, ray), part=part)
+        return colour, combination, ray
+
+    def _render_part(self, part, keys, monte_carlo, trace_once) -> np.ndarray:
+        """The (len(keys), H, W, 3) images of one part of the sum for each set of factor names in ``keys``."""
+        import drjit as dr
+        import mitsuba as mi
+
+        from .factors import RAY_FACTORS, TERM_FACTORS, Factors
+        from .gbuffer import TracedOnce
+
+        combinations = [Factors.from_names(k) for k in keys]
         gb = self.gbuffer
         total = dr.width(gb.shape_index)
-        groups = self._groups(Factors(traced=True))
         mc_seed = (self.seed * 7919 + 104729) if monte_carlo else None
-        # Each material's rays, compressed once for every batch.
-        members = []
-        for material, textures, shape_indices in groups:
-            mask = dr.zeros(mi.Bool, total)
-            for i in shape_indices:
-                mask |= gb.shape_index == i
-            rays = dr.compress(mask)
-            if dr.width(rays) > 0:
-                members.append((material, textures, rays))
+        members = self._members()
+        moving = [f for f in RAY_FACTORS if f in TERM_FACTORS[part]]
+        variants = [Factors(**{f: bool(v >> k & 1) for k, f in enumerate(moving)}) for v in range(2 ** len(moving))]
+
+        def variant_of(flags):
+            index = dr.zeros(mi.UInt32, dr.width(next(iter(flags.values()))))
+            for k, f in enumerate(moving):
+                index += dr.select(flags[f], mi.UInt32(1 << k), mi.UInt32(0))
+            return index
+
         per_batch = max(1, self.MAX_LANES // max(total, 1))
-        images = np.empty((count, gb.height, gb.width, 3), dtype=np.float32)
-        for first in range(0, count, per_batch):
+        # A material's rays in chunks, so that a launch holds at most MAX_LANES lanes however
+        # many rays the G-buffer has (a chunk's lanes are its rays times the batch's combinations).
+        chunk = max(1, self.MAX_LANES // min(per_batch, len(combinations)))
+        pieces = []  # (group, (material, textures, rays of the chunk), tracer)
+        for group, (material, textures, rays) in enumerate(members):
+            for start in range(0, dr.width(rays), chunk):
+                piece = (material, textures, dr.gather(mi.UInt32, rays, dr.arange(
+                    mi.UInt32, start, min(start + chunk, dr.width(rays)))))
+                tracer = None
+                if trace_once and self.visibility is not None:
+                    tracer = TracedOnce(self.visibility, dr.width(piece[2]))
+                    tracer.record(lambda recorder: self._shade_lanes(part, group, piece, variants,
+                                                                     lambda flags, point: recorder, mc_seed),
+                                  len(variants))
+                pieces.append((group, piece, tracer))
+        images = np.empty((len(combinations), gb.height, gb.width, 3), dtype=np.float32)
+        for first in range(0, len(combinations), per_batch):
             batch = combinations[first:first + per_batch]
             size = len(batch)
-            table = {name: mi.Bool([getattr(c, name) for c in batch]) for name in Factors.names()}
             radiance = dr.zeros(mi.Color3f, total * size)
-            for group, (material, textures, rays) in enumerate(members):  # a loop over materials, not rays
-                width = dr.width(rays)
-                lane = dr.arange(mi.UInt32, width * size)
-                combination = lane // dr.opaque(mi.UInt32, width)
-                ray = dr.gather(mi.UInt32, rays, lane - combination * dr.opaque(mi.UInt32, width))
-                lanes = FactorLanes({n: dr.gather(mi.Bool, f, combination) for n, f in table.items()}, ray)
-                colour = shade(dr.gather(mi.Point3f, gb.position, ray), dr.gather(mi.Vector3f, gb.normal, ray),
-                               dr.gather(mi.Point3f, gb.eye, ray), material, self.lights,
-                               convention=Factors(traced=True), visibility=self.visibility,
-                               geometric_normal=dr.gather(mi.Vector3f, gb.geometric_normal, ray),
-                               seed=None if mc_seed is None else mc_seed + 31 * group, env_samples=self.env_samples,
-                               environment=self.environment, lanes=lanes,
-                               reflectance=self._reflectance(textures, ray))
+            for group, piece, tracer in pieces:  # a loop over materials (and chunks of rays), not rays
+                width = dr.opaque(mi.UInt32, dr.width(piece[2]))
+                visibility_of = ((lambda flags, point, t=tracer, w=width: t.replay(variant_of(flags) * w + point))
+                                 if tracer is not None else (lambda flags, point: self.visibility))
+                colour, combination, ray = self._shade_lanes(part, group, piece, batch, visibility_of, mc_seed)
                 dr.scatter(radiance, mi.Color3f(colour), combination * dr.opaque(mi.UInt32, total) + ray)
+                dr.eval(radiance)  # one launch per chunk: its lanes' memory is freed before the next
             ray_of_lane = dr.arange(mi.UInt32, total * size) % dr.opaque(mi.UInt32, total)
-            radiance = (radiance + dr.gather(mi.Color3f, gb.emitted, ray_of_lane)) * dr.gather(
-                mi.Color3f, gb.weight, ray_of_lane)
+            if part != "lights":  # what the camera sees of emitters belongs with the ambient term
+                radiance = radiance + dr.gather(mi.Color3f, gb.emitted, ray_of_lane)
+            radiance = radiance * dr.gather(mi.Color3f, gb.weight, ray_of_lane)
             channels = [dr.block_sum(radiance[c], gb.spp) * (1.0 / gb.spp) for c in range(3)]
             dr.eval(channels)
             for c in range(3):  # one conversion per channel and batch
                 images[first:first + size, ..., c] = np.asarray(channels[c], dtype=np.float32).reshape(
                     size, gb.height, gb.width)
-        return list(images)
+        return images
 
 
 def render_hack(scene, convention="lecture", shadows: bool = False, spp: int = 1, seed: int = 0,

@@ -74,9 +74,10 @@ class _AreaPairs:
     def __init__(self, light: SurfaceLight, surface):
         count, sample_count = surface.count, light.samples
         pair = dr.arange(mi.UInt32, count * sample_count)
-        per_point = dr.opaque(mi.UInt32, sample_count)
-        self.point_index = pair // per_point
-        self.sample_index = pair - self.point_index * per_point
+        # A literal divisor (one kernel per sample count): a multiply and a shift per pair, where an
+        # opaque one is an integer division, which the CPU does not vectorise.
+        self.point_index = pair // sample_count
+        self.sample_index = pair - self.point_index * sample_count
         self.sample_count = sample_count
         self.position = dr.gather(mi.Point3f, surface.position, self.point_index)
         self.normal = dr.gather(mi.Vector3f, surface.normal, self.point_index)
@@ -164,9 +165,14 @@ class _MaterialValues:
         return view
 
 
+#: Mitsuba's luminance weights (``mi.luminance``: the Y row of linear sRGB / Rec. 709 to XYZ).
+LUMINANCE_WEIGHTS = (0.212671, 0.715160, 0.072169)
+
+
 def _luminance(rgb) -> float:
-    """Mitsuba's luminance (Rec. 709 weights) of a constant colour, as the phong BSDF's sampling."""
-    return float(np.asarray(mi.luminance(mi.ScalarColor3f(rgb))).reshape(-1)[0])
+    """Mitsuba's luminance of a constant colour, as the phong BSDF's sampling uses it; in Python,
+    since a Dr.Jit value read back here would evaluate every kernel queued so far."""
+    return float(sum(w * float(c) for w, c in zip(LUMINANCE_WEIGHTS, rgb)))
 
 
 class _Context:
@@ -179,6 +185,13 @@ class _Context:
         if seed is not None:
             # Opaque, so that a new seed reuses the compiled kernel.
             self._seed_key = dr.opaque(mi.UInt32, int(seed) & 0xFFFFFFFF)
+
+    #: Random streams one term of the sum may draw (the ambient term's, or one light's).
+    STREAMS_PER_TERM = 16
+
+    def start_term(self, term: int):
+        """The next streams are term ``term``'s own (0 the ambient term, ``i + 1`` light ``i``)."""
+        self._stream = term * self.STREAMS_PER_TERM
 
     def next_stream(self) -> int:
         self._stream += 1
