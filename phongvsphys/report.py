@@ -345,6 +345,7 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size
                 say(f"{shown}: FAILED: {entry['error']}")
             else:
                 b = entry["budget"]
+                entry["headline"] = headline(b)  # the bar and its sentence, machine readable as on the page
                 say(f"{path}: {b['width']}x{b['height']} px, {b['spp']} spp, "
                     f"validation {'passed' if b['validation']['passed'] else 'FAILED'}, "
                     f"{entry['seconds']:.1f} s")

@@ -161,3 +161,36 @@ def test_the_parse_check_catches_an_option_the_command_lacks():
         _parse(["scenes", "--no-such-option"])
     with pytest.raises(TyperException):
         _parse(["render", "scenes/cornell_box.xml", "--step", "lecture", "--size", "0", "-o", "x.png"])  # min 1
+
+
+def readme_python_blocks() -> list[str]:
+    """The README's ``python`` code blocks, in order (a block may use the names an earlier one
+    defined, as a reader running them one after the other would)."""
+    blocks, current = [], None
+    for line in README.read_text(encoding="utf-8").splitlines():
+        if current is None and line.strip() == "```python":
+            current = []
+        elif current is not None and line.startswith("```"):
+            blocks.append("\n".join(current))
+            current = None
+        elif current is not None:
+            current.append(line)
+    return blocks
+
+
+@pytest.mark.slow
+def test_the_readme_python_blocks_run_as_written(scratch):
+    """Every Python block of the README, in a fresh interpreter in the scratch folder, one after
+    the other in one namespace: exit status 0, and the files the blocks name are written."""
+    import subprocess
+    import sys
+
+    blocks = readme_python_blocks()
+    assert len(blocks) >= 3
+    script = "\n\n".join(f"# --- README python block {i + 1}\n{block}" for i, block in enumerate(blocks))
+    (scratch / "readme_blocks.py").write_text(script, encoding="utf-8")
+    done = subprocess.run([sys.executable, "readme_blocks.py"], cwd=scratch, capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    for name in re.findall(r"write_bitmap\(\"([^\"]+)\"", script):
+        assert (scratch / name).is_file(), name

@@ -186,6 +186,19 @@ def test_report_figures_equal_those_of_budget_for_the_same_scene_and_seed(suite)
     assert shown["sentence"] == expected["sentence"]
 
 
+def test_report_json_holds_each_scenes_headline_bar(suite):
+    """The headline bar of the page is in report.json: the exposure-matched decomposition of the
+    lecture -> reference distance, its parts in percent adding up to 100."""
+    from phongvsphys.report_headline import headline
+
+    scene = suite["data"]["scenes"][0]
+    bar = scene["headline"]
+    assert bar == headline(scene["budget"])
+    assert [s["cause"] for s in bar["segments"]][-3:] == ["indirect", "microfacet", "fresnel"]
+    assert sum(s["percent"] for s in bar["segments"]) == pytest.approx(100.0)
+    assert bar["total"]["matched"]["value"] == pytest.approx(scene["budget"]["total"]["matched"]["ciede2000"]["value"])
+
+
 def test_run_facts_are_the_ones_used(suite):
     facts = suite["data"]["facts"]
     import drjit as dr
