@@ -111,11 +111,14 @@ def test_bench_text_report_names_the_ratios():
 
 @pytest.mark.slow
 def test_fit_timing_runs_every_fit_from_an_empty_cache(tmp_path, monkeypatch):
-    """``bench`` times ``fit --all`` (here ``--quick``) from an empty cache: every fit runs
-    (none is read from the user's cache, which stays untouched), and nothing is left behind."""
+    """``bench`` times ``fit --all`` (here ``--quick``, on three of its targets: the whole table
+    is tests/test_cli_analysis.py's) from an empty cache: every fit runs (none is read from the
+    user's cache, which stays untouched), and nothing is left behind."""
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "user-cache"))
     monkeypatch.chdir(tmp_path)
     from phongvsphys.commands import fit as fit_command
+
+    monkeypatch.setattr(fit_command, "ALL_TARGETS", fit_command.ALL_TARGETS[:3])
 
     calls = []
     original = fit_command._fit_one_uncached

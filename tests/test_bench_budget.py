@@ -30,3 +30,24 @@ def test_a_failing_scene_is_one_clear_error(tmp_path):
 
     with pytest.raises(UserError, match="budget benchmark of .*missing.xml failed"):
         run_budget_benchmark([tmp_path / "missing.xml"], size=8, spp=1)
+
+
+@pytest.mark.slow
+def test_the_report_benchmark_times_a_real_report_in_a_fresh_process_and_names_its_targets():
+    from phongvsphys import bench_report
+
+    seconds = bench_report._timed_report([str(bench_report.QUICK_SCENE), "--quick", "--size", "16", "--spp", "2"])
+    assert 0.0 < seconds < 300.0
+    targets = {"quick_warm_s": bench_report.TARGET_QUICK_WARM_S, "full_warm_s": bench_report.TARGET_FULL_WARM_S,
+               "full_cold_s": bench_report.TARGET_FULL_COLD_S}
+    text = bench_report.format_report_benchmark({"quick": [seconds, seconds], "full": [100.0, 50.0],
+                                                 "targets": targets})
+    assert "target warm <= 10 s" in text and "target cold <= 150 s" in text and "target warm <= 60 s" in text
+
+
+def test_a_failing_report_run_is_one_line_naming_the_benchmark():
+    from phongvsphys import bench_report
+    from phongvsphys.errors import UserError
+
+    with pytest.raises(UserError, match="the report benchmark failed"):
+        bench_report._timed_report(["no/such/scene.xml", "--strict"])

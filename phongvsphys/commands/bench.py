@@ -61,6 +61,8 @@ def register(app: typer.Typer) -> None:
         json_output: bool = typer.Option(False, "--json", help="Print the figures as JSON."),
         budget: bool = typer.Option(False, "--budget/--no-budget", help="Also time the error budget at 256 px, 64 spp "
                                     "against its Mitsuba renders, on two scenes (minutes)."),
+        report: bool = typer.Option(False, "--report/--no-report", help="Also time report --quick of one scene and "
+                                    "the whole report at its default settings, twice each (minutes)."),
     ) -> None:
         """Time shade() (lecture convention) against plain NumPy and a streaming kernel, and fit --all; print the ratios."""
         from ..bench import format_report, run_benchmark
@@ -72,5 +74,13 @@ def register(app: typer.Typer) -> None:
         if budget:  # the budget ratio and peak memory (phongvsphys/bench_budget.py)
             from ..bench_budget import format_budget_report, run_budget_benchmark
             figures["budget"] = run_budget_benchmark()
-        typer.echo(json.dumps(figures, indent=2) if json_output else format_report(figures) + (
-            "\n" + format_budget_report(figures["budget"]) if budget else ""))
+        if report:  # the report's times (phongvsphys/bench_report.py)
+            from ..bench_report import run_report_benchmark
+            figures["report"] = run_report_benchmark()
+        text = format_report(figures)
+        if budget:
+            text += "\n" + format_budget_report(figures["budget"])
+        if report:
+            from ..bench_report import format_report_benchmark
+            text += "\n" + format_report_benchmark(figures["report"])
+        typer.echo(json.dumps(figures, indent=2) if json_output else text)
