@@ -107,6 +107,10 @@ class _NumPy:
     where, sqrt, cbrt, atan2 = staticmethod(np.where), staticmethod(np.sqrt), staticmethod(np.cbrt), staticmethod(np.arctan2)
     sin, cos, exp, abs = staticmethod(np.sin), staticmethod(np.cos), staticmethod(np.exp), staticmethod(np.fabs)
 
+    @staticmethod
+    def value(number: float):
+        return number
+
 
 class _DrJit:
     """The same operations in Dr.Jit (LLVM, float32, vectorised over the machine's cores)."""
@@ -116,12 +120,24 @@ class _DrJit:
         self.where, self.sqrt, self.cbrt, self.atan2 = dr.select, dr.sqrt, dr.cbrt, dr.atan2
         self.sin, self.cos, self.exp, self.abs = dr.sin, dr.cos, dr.exp, dr.abs
 
+    @staticmethod
+    def value(number: float):
+        """``number`` as an opaque Dr.Jit value: one kernel for every value of it."""
+        import drjit as dr
+        from drjit.llvm import Float
+
+        return dr.opaque(Float, number)
+
 
 def _lab_of(x, r, g, b, white_luminance: float):
     """L*, a*, b* of linear-sRGB channels ``r, g, b`` over ``white_luminance``, with the array
     operations ``x`` (:class:`_NumPy` or :class:`_DrJit`): CIE 15:2004's Lab of
     :data:`SRGB_TO_XYZ` times the colour, D65 white."""
-    m = SRGB_TO_XYZ / (float(white_luminance) * D65_XYZ[:, None])
+    m = SRGB_TO_XYZ / D65_XYZ[:, None]
+    # The white enters as a value, not in the constants: in Dr.Jit a constant is compiled into
+    # the kernel, and every white (one per comparison) would compile the kernel again.
+    scale = x.value(1.0 / float(white_luminance))
+    r, g, b = r * scale, g * scale, b * scale
 
     def f(t):
         return x.where(t > _LAB_EPSILON, x.cbrt(t), t * (_LAB_KAPPA / 116.0) + 16.0 / 116.0)

@@ -67,11 +67,21 @@ def test_fit_prints_parameters_and_writes_a_loadable_xml_snippet(tmp_path, capsy
 
 @pytest.mark.slow
 def test_fit_all_writes_table_and_figures(tmp_path, capsys, monkeypatch):
+    """``fit --all`` on six of its fifteen targets (both distributions, a narrow and a wide
+    lobe, a metal preset, a plastic: a third of the time; ``make report`` runs all of them)."""
+    from phongvsphys.commands import fit as fit_command
+
+    targets = [t for t in fit_command.ALL_TARGETS
+               if t.endswith(("beckmann,alpha=0.05", "beckmann,alpha=0.3", "ggx,alpha=0.1", "ggx,alpha=0.5",
+                              "material=Au")) or t.startswith("roughplastic:distribution=beckmann,alpha=0.1,")]
+    assert len(targets) == 6, targets
+    monkeypatch.setattr(fit_command, "ALL_TARGETS", tuple(targets))
+    conductors = sum(t.startswith("roughconductor") for t in targets)
     out = tmp_path / "fit"
     status, stdout, stderr = run(["fit", "--all", "--quick", "--out", str(out)], capsys)
     assert status == 0, stderr
     table = json.loads((out / "fit_table.json").read_text())
-    assert len(table["rows"]) == 2 * 15
+    assert len(table["rows"]) == 2 * len(targets)
     assert {r["lobe"] for r in table["rows"]} == {"blinn", "phong"}
     for row in table["rows"]:
         if row["type"] != "roughconductor":
@@ -95,14 +105,15 @@ def test_fit_all_writes_table_and_figures(tmp_path, capsys, monkeypatch):
     assert image["noise_floor_relative_rmse"] > 0.0
     assert image["relative_rmse"] > 0.6 * image["noise_floor_relative_rmse"]
     assert math.isfinite(image["flip"]) and 0.0 < image["flip"] < 1.0
-    # Not a terminal: one progress line per fit, 30 BRDF fits and the image fit.
-    assert len(re.findall(r"^fit \d+/31: ", stderr, re.M)) == 31
+    # Not a terminal: one progress line per fit, the BRDF fits and the image fit.
+    fits = 2 * len(targets) + 1
+    assert len(re.findall(rf"^fit \d+/{fits}: ", stderr, re.M)) == fits
     markdown = (out / "fit_table.md").read_text()
-    assert markdown.count("\n| roughconductor") == 2 * 13 and "Image-space fit" in markdown
+    assert markdown.count("\n| roughconductor") == 2 * conductors and "Image-space fit" in markdown
     for name in ("exponent_vs_alpha", "errors", "residual_maps_blinn", "residual_maps_phong", "loss_curves",
                  "image_fit"):
         assert (out / f"{name}.png").exists() and (out / f"{name}.svg").exists()
-    assert len(list((out / "lobes").glob("*.png"))) == 15
+    assert len(list((out / "lobes").glob("*.png"))) == len(targets)
     # A second run with nothing changed (what a second `make report` does): the table, every
     # figure and every fit are up to date, so nothing is fitted, drawn or written.
     # Any fit would call one of these two: make them fail, so that the check is of behaviour
