@@ -206,9 +206,9 @@ class LectureRenderer:
         table = {name: mi.Bool([getattr(c, name) for c in batch]) for name in Factors.names()}
         lane = dr.arange(mi.UInt32, width * len(batch))
         combination = lane // dr.opaque(mi.UInt32, width)
-        ray = dr.gather(mi.UInt32, rays, lane - combination * dr.opaque(mi.UInt32, width))
+        point = lane - combination * dr.opaque(mi.UInt32, width)  # the lane's ray, as an index into rays
+        ray = dr.gather(mi.UInt32, rays, point)
         flags = {n: dr.gather(mi.Bool, f, combination) for n, f in table.items()}
-        point = lane - combination * dr.opaque(mi.UInt32, width)
         colour = shade(dr.gather(mi.Point3f, gb.position, ray), dr.gather(mi.Vector3f, gb.normal, ray),
                        dr.gather(mi.Point3f, gb.eye, ray), material, self.lights,
                        convention=Factors(traced=True), visibility=visibility_of(flags, point),
