@@ -244,12 +244,20 @@ def _render_scene(path: str, folder: Path, name: str, settings: dict, stand_ins:
     ``out_dir``: the report folder, named when writing fails (a
     :class:`~phongvsphys.errors.WriteError`: the whole run's failure, not the scene's)."""
     from . import error_budget
+    from .report_cache import SceneCache, scene_key
     from .scene_io import PHONG_PLUGINS, open_scene
 
     started = time.perf_counter()
     if stand_ins:
         ids = {b.id for b in open_scene(path).bsdfs if b.plugin in PHONG_PLUGINS}
         settings = dict(settings, stand_ins={k: v for k, v in stand_ins.items() if k in ids} or None)
+    cache = SceneCache()
+    key = scene_key(path, name, settings) if cache.enabled else None
+    if key is not None:
+        entry = cache.get(key, folder)  # the same inputs computed before: their entry and images
+        if entry is not None:
+            entry.update(path=path, cached=True, seconds=time.perf_counter() - started)
+            return entry
     result = error_budget.budget(path, **settings)
     try:
         folder.mkdir()
@@ -263,11 +271,14 @@ def _render_scene(path: str, folder: Path, name: str, settings: dict, stand_ins:
             raise
         raise error from exc
     display_width, display_height = _display_size(result.width, result.height)
-    return {"name": name, "path": path, "status": "ok", "error": None,
-            "budget": _explain_undefined(result.as_dict()), "images": images, "pairs": pairs,
-            "chart": relative_link(name, "budget.svg"),
-            "display": {"width": display_width, "height": display_height},
-            "seconds": time.perf_counter() - started}
+    entry = {"name": name, "path": path, "status": "ok", "error": None,
+             "budget": _explain_undefined(result.as_dict()), "images": images, "pairs": pairs,
+             "chart": relative_link(name, "budget.svg"),
+             "display": {"width": display_width, "height": display_height},
+             "seconds": time.perf_counter() - started, "cached": False}
+    if key is not None:
+        cache.put(key, entry, folder)
+    return entry
 
 
 def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size: int | None = DEFAULT_SIZE,

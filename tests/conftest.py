@@ -19,7 +19,11 @@ import importlib.util
 import os
 import shutil
 
-import phongvsphys  # first: picks a libLLVM that does not abort drjit
+# No test reads a scene another test (or an earlier run) put into the report's scene cache; the
+# cache's own tests switch it on (tests/test_report_cache.py). Subprocesses inherit this.
+os.environ["PHONGVSPHYS_REPORT_CACHE"] = "0"
+
+import phongvsphys  # first: picks a libLLVM that does not abort drjit  # noqa: E402
 from phongvsphys import backend
 
 import pytest
