@@ -50,6 +50,7 @@ class LectureRenderer:
         self.gbuffer = gbuffer(self.scene, spp, seed)
         self.visibility = make_visibility(self.scene)
         self._materials = {}
+        self._members_made = None  # _members(), once
 
     def materials(self, convention):
         """The scene's materials for ``convention`` (see :func:`materials_from_scene`), cached."""
@@ -173,12 +174,15 @@ class LectureRenderer:
         return list(images)
 
     def _members(self):
-        """(material, textures, ray indices) of each group of shapes shaded together, with rays."""
+        """(material, textures, ray indices) of each group of shapes shaded together, with rays:
+        made once per renderer (the G-buffer does not change)."""
         import drjit as dr
         import mitsuba as mi
 
         from .factors import Factors
 
+        if self._members_made is not None:
+            return self._members_made
         gb = self.gbuffer
         members = []
         for material, textures, shape_indices in self._groups(Factors(traced=True)):
@@ -188,6 +192,7 @@ class LectureRenderer:
             rays = dr.compress(mask)
             if dr.width(rays) > 0:
                 members.append((material, textures, rays))
+        self._members_made = members
         return members
 
     def _shade_lanes(self, part, group, member, batch, visibility_of, mc_seed):
