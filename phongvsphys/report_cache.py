@@ -8,9 +8,10 @@ samples, seed, stand-ins), and the code and libraries that compute them. :func:`
 hashes all of them, so any change computes the scene again, as the fit cache does for fits
 (:mod:`phongvsphys.fitting.cache`).
 
-Entries live in ``$XDG_CACHE_HOME/phongvsphys/report-scenes/KEY/`` (``entry.json`` and the
-scene's folder of images); ``PHONGVSPHYS_REPORT_CACHE=0`` turns the cache off. An entry that
-cannot be read counts as a miss; a store that fails (a full disk) is skipped: the cache never
+Entries live in ``$XDG_CACHE_HOME/phongvsphys/report-scenes/KEY/`` (``entry.json``, the
+scene's folder of images and a manifest of their sizes); ``PHONGVSPHYS_REPORT_CACHE=0`` turns
+the cache off. An entry that cannot be read, or whose images no longer match its manifest,
+counts as a miss; a store that fails (a full disk) is skipped: the cache never
 makes a report fail.
 """
 
@@ -90,8 +91,9 @@ class SceneCache:
         stored = self.folder / key
         try:
             entry = json.loads((stored / "entry.json").read_text(encoding="utf-8"))
-            if not isinstance(entry, dict) or entry.get("status") != "ok":
-                return None
+            manifest = json.loads((stored / "manifest.json").read_text(encoding="utf-8"))
+            if not isinstance(entry, dict) or entry.get("status") != "ok" or manifest != _manifest(stored / "scene"):
+                return None  # foreign, or an image removed or changed since it was stored
             shutil.copytree(stored / "scene", target)
         except (OSError, ValueError):
             shutil.rmtree(target, ignore_errors=True)
@@ -107,7 +109,10 @@ class SceneCache:
             self.folder.mkdir(parents=True, exist_ok=True)
             staging = Path(tempfile.mkdtemp(prefix=f".{key}-", dir=self.folder))
             shutil.copytree(folder, staging / "scene")
+            (staging / "manifest.json").write_text(json.dumps(_manifest(staging / "scene")), encoding="utf-8")
             (staging / "entry.json").write_text(json.dumps(entry), encoding="utf-8")
+            # Only a miss stores: what is there is damaged or stale, and is replaced.
+            shutil.rmtree(self.folder / key, ignore_errors=True)
             os.replace(staging, self.folder / key)  # an entry appears whole, or not at all
             staging = None
         except (OSError, TypeError, ValueError):
@@ -115,3 +120,8 @@ class SceneCache:
         finally:
             if staging is not None:
                 shutil.rmtree(staging, ignore_errors=True)
+
+
+def _manifest(folder: Path) -> dict:
+    """Relative path -> size of every file under ``folder``: what a stored entry must still hold."""
+    return {str(p.relative_to(folder)): p.stat().st_size for p in sorted(folder.rglob("*")) if p.is_file()}

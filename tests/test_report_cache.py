@@ -95,7 +95,15 @@ def test_a_damaged_entry_is_computed_again_and_a_switched_off_cache_stores_nothi
     entry_file.write_text("{not json")
     again = report.build_report([str(scene)], tmp_path / "two", **TINY)
     assert len(calls) == 2 and again["scenes"][0]["cached"] is False and not again["failed"]
+    assert json.loads(entry_file.read_text())["status"] == "ok"  # the damaged entry was stored again
+    # An image of the stored entry removed: the entry is no longer whole, so it is computed again.
+    (image,) = [p for p in cache_on.glob("*/scene/*.png")][:1]
+    image.unlink()
+    whole = report.build_report([str(scene)], tmp_path / "whole", **TINY)
+    assert len(calls) == 3 and whole["scenes"][0]["cached"] is False
+    assert sorted(p.name for p in (tmp_path / "whole" / whole["scenes"][0]["name"]).iterdir()) == \
+        sorted(p.name for p in (tmp_path / "two" / again["scenes"][0]["name"]).iterdir())
     shutil.rmtree(cache_on)
     monkeypatch.setenv(report_cache.ENVIRONMENT_SWITCH, "0")
     report.build_report([str(scene)], tmp_path / "three", **TINY)
-    assert len(calls) == 3 and not cache_on.exists()
+    assert len(calls) == 4 and not cache_on.exists()
