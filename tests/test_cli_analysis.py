@@ -153,3 +153,32 @@ def test_bad_input_exits_2_with_one_line_and_no_traceback(argv, fragment, capsys
     assert len(lines) == 1, stderr
     assert lines[0].startswith("phongvsphys: error: ") and fragment in lines[0], lines[0]
     assert "Traceback" not in stderr + stdout
+
+
+@pytest.mark.slow
+def test_analyze_again_with_the_same_inputs_leaves_its_folder_and_any_change_analyses_again(tmp_path, capsys,
+                                                                                          monkeypatch):
+    """What a second ``make report`` does: an ``analyze`` whose folder holds the output of the
+    same BSDFs, sizes, seed and code does nothing; another seed, a removed figure or
+    ``--no-cache`` analyses again."""
+    from phongvsphys import analysis
+
+    calls = []
+    original = analysis.analyze_bsdf
+    monkeypatch.setattr(analysis, "analyze_bsdf", lambda *a, **k: calls.append(1) or original(*a, **k))
+    out = tmp_path / "analyze"
+    argv = ["analyze", "diffuse:reflectance=0.5", "--quick", "--out", str(out)]
+    status, _, stderr = run(argv, capsys)
+    assert status == 0, stderr
+    assert len(calls) == 1
+    before = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
+    status, stdout, _ = run(argv, capsys)
+    assert status == 0 and "up to date" in stdout and len(calls) == 1
+    assert {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()} == before
+    status, _, _ = run(argv + ["--seed", "1"], capsys)
+    assert status == 0 and len(calls) == 2
+    next(out.glob("*.png")).unlink()
+    status, _, _ = run(argv + ["--seed", "1"], capsys)
+    assert status == 0 and len(calls) == 3
+    status, _, _ = run(argv + ["--seed", "1", "--no-cache"], capsys)
+    assert status == 0 and len(calls) == 4

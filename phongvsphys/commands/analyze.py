@@ -4,11 +4,14 @@ Each BSDF argument uses the syntax of :mod:`phongvsphys.bsdf_spec` (an inline fo
 ``roughconductor:distribution=ggx,alpha=0.1,material=Au`` or a path to an XML file).
 Writes, under ``--out`` (default ``reports/analyze``): the figures of
 :func:`phongvsphys.plots.plot_analyses` (PNG + SVG), one ``NN_LABEL.npz`` of arrays per
-BSDF, and ``summary.json`` (albedo and reciprocity figures per BSDF).
+BSDF, and ``summary.json`` (albedo and reciprocity figures per BSDF, and the key of its
+inputs: a rerun with the same inputs leaves the folder as it is).
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import re
 import time
 from pathlib import Path
@@ -26,15 +29,42 @@ def slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("_")[:80] or "bsdf"
 
 
+def _inputs_key(parsed, quick: bool, samples: int | None, seed: int) -> str:
+    """The key of an ``analyze`` output: each BSDF (with an XML file's content), the sizes, the
+    seed, and the code and versions that compute and draw it (as the fit cache keys a fit)."""
+    from ..fitting.cache import target_fingerprint
+    from ..versions import installed_version, source_hash
+    import mitsuba as mi
+
+    payload = {"bsdfs": [target_fingerprint(spec) for spec in parsed], "quick": quick, "samples": samples,
+               "seed": seed, "source": source_hash("phongvsphys.commands.analyze"),
+               "mitsuba": installed_version("mitsuba"), "drjit": installed_version("drjit"), "variant": mi.variant()}
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:32]
+
+
+def _up_to_date(out: Path, key: str) -> dict | None:
+    """The summary under ``out`` if it was written for ``key`` and every file it lists is there."""
+    try:
+        summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(summary, dict) or summary.get("inputs_key") != key or not isinstance(summary.get("files"), list):
+        return None
+    return summary if all(isinstance(n, str) and (out / n).is_file() for n in summary["files"]) else None
+
+
 def run_analyze(specs: list[str], out: Path, quick: bool = False, samples: int | None = None,
-                seed: int = 0, variant: str | None = None, echo=print, quiet: bool = False) -> dict:
+                seed: int = 0, variant: str | None = None, echo=print, quiet: bool = False,
+                cache: bool = True) -> dict:
     """Analyse the BSDFs named by ``specs`` and write figures and data under ``out``.
 
     Parameters: ``specs`` BSDF arguments; ``out`` output folder; ``quick`` tiny sizes;
     ``samples`` MC samples per albedo angle (overrides the size preset); ``seed``;
     ``variant`` Mitsuba variant (default: :func:`phongvsphys.set_variant`'s choice);
     ``echo`` where result lines go; ``quiet`` no progress on stderr (a bar on a terminal, else
-    one line per BSDF). Returns the summary dictionary.
+    one line per BSDF); ``cache``: an ``out`` written for the same inputs (the BSDFs, sizes,
+    seed, code and versions: ``summary.json``'s ``inputs_key``), with every file it lists, is
+    left as it is (``False``: analyse again). Returns the summary dictionary.
     """
     import phongvsphys
     from .. import bsdf_spec
@@ -53,6 +83,11 @@ def run_analyze(specs: list[str], out: Path, quick: bool = False, samples: int |
     if samples is not None:
         sizes.albedo_samples = int(samples)
     out = check_output_folder(out, "analyze")
+    key = _inputs_key(parsed, quick, samples, seed)
+    previous = _up_to_date(out, key) if cache else None
+    if previous is not None:
+        echo(f"{out} is up to date (same BSDFs, sizes, seed and code): nothing to do (--no-cache analyses again)")
+        return previous
     started = time.perf_counter()
     results = []
     with staged_folder(out, "analyze") as staging:  # a failed run leaves `out` as it was
@@ -67,7 +102,9 @@ def run_analyze(specs: list[str], out: Path, quick: bool = False, samples: int |
             figures = [out / p.relative_to(staging) for p in plots.plot_analyses(results, curves, staging)]
             step("figures")
         summary = {"bsdfs": [dict(analysis.analysis_summary(r), spec=s.text) for r, s in zip(results, parsed)],
-                   "figures": [str(p) for p in figures], "seconds": time.perf_counter() - started}
+                   "figures": [str(p) for p in figures], "seconds": time.perf_counter() - started,
+                   "inputs_key": key,
+                   "files": sorted(str(p.relative_to(staging)) for p in staging.rglob("*") if p.is_file())}
         write_json_strict(staging / "summary.json", summary)
     for r in results:
         a = r.albedo
@@ -94,6 +131,7 @@ def register(app: typer.Typer) -> None:
         seed: int = typer.Option(0, "--seed", min=0, max=2**32 - 1, help="Seed of the Monte Carlo estimates."),
         variant: Optional[str] = typer.Option(None, "--variant", help="Mitsuba variant (default: best available)."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress on stderr."),
+        no_cache: bool = typer.Option(False, "--no-cache", help="Analyse again even if --out is up to date."),
     ) -> None:
         """Lobes, albedo, reciprocity, image slice, lit sphere of BSDFs, overlaid (figures + data)."""
-        run_analyze(list(bsdfs), out, quick, samples, seed, variant, echo=typer.echo, quiet=quiet)
+        run_analyze(list(bsdfs), out, quick, samples, seed, variant, echo=typer.echo, quiet=quiet, cache=not no_cache)
