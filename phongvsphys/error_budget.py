@@ -216,7 +216,6 @@ def _shapley(renderers, estimator: Estimator, masks: Masks) -> dict:
     images = []
     for renderer in renderers:
         images.append([estimator.pixels((image,))[0] for image in renderer.render_combinations(factor_sets)])
-        del renderer
         dr.flush_malloc_cache()  # the renders' buffers back to the system before NumPy's terms below
     full_index = coalitions.index(frozenset(players))
     target = (images[0][full_index], images[1][full_index])

@@ -62,14 +62,9 @@ def scene_key(path: str, name: str, settings: dict) -> str:
     """The key of a scene's entry: its files' content, its ``name`` in the report, the budget's
     ``settings``, the source of :data:`REPORT_SOURCES` and what they import, the versions of
     mitsuba and drjit, and the active variant."""
-    import mitsuba as mi
+    from .versions import inputs_key, source_hash
 
-    from .versions import installed_version, source_hash
-
-    payload = {"scene": scene_fingerprint(path), "name": name, "settings": settings,
-               "source": source_hash(*REPORT_SOURCES), "mitsuba": installed_version("mitsuba"),
-               "drjit": installed_version("drjit"), "variant": mi.variant()}
-    return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:32]
+    return inputs_key(source_hash(*REPORT_SOURCES), scene=scene_fingerprint(path), name=name, settings=settings)
 
 
 class SceneCache:

@@ -112,3 +112,17 @@ def _source_hash(roots: tuple, package_dir: str, stamp: tuple) -> str:
     for name in sorted(seen):
         digest.update(name.encode() + b"\0" + modules[name].read_bytes() + b"\0")
     return digest.hexdigest()[:16]
+
+
+def inputs_key(source: str, **inputs) -> str:
+    """The key of a cached result: a hex digest of ``inputs`` (JSON; other values by ``str``),
+    ``source`` (the :func:`source_hash` of the code that computes it), the versions of mitsuba
+    and drjit, and the active variant. The fit, analysis and report caches key their entries
+    by it, so an edit of their code or an upgrade computes them again."""
+    import json
+
+    import mitsuba as mi
+
+    payload = {**inputs, "source": source, "mitsuba": installed_version("mitsuba"),
+               "drjit": installed_version("drjit"), "variant": mi.variant()}
+    return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:32]

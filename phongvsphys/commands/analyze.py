@@ -10,7 +10,6 @@ inputs: a rerun with the same inputs leaves the folder as it is).
 
 from __future__ import annotations
 
-import hashlib
 import json
 import re
 import time
@@ -33,13 +32,10 @@ def _inputs_key(parsed, quick: bool, samples: int | None, seed: int) -> str:
     """The key of an ``analyze`` output: each BSDF (with an XML file's content), the sizes, the
     seed, and the code and versions that compute and draw it (as the fit cache keys a fit)."""
     from ..fitting.cache import target_fingerprint
-    from ..versions import installed_version, source_hash
-    import mitsuba as mi
+    from ..versions import inputs_key, source_hash
 
-    payload = {"bsdfs": [target_fingerprint(spec) for spec in parsed], "quick": quick, "samples": samples,
-               "seed": seed, "source": source_hash("phongvsphys.commands.analyze"),
-               "mitsuba": installed_version("mitsuba"), "drjit": installed_version("drjit"), "variant": mi.variant()}
-    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:32]
+    return inputs_key(source_hash("phongvsphys.commands.analyze"), bsdfs=[target_fingerprint(spec) for spec in parsed],
+                      quick=quick, samples=samples, seed=seed)
 
 
 def _up_to_date(out: Path, key: str) -> dict | None:

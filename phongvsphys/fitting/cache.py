@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import UserError
 from ..output import atomic_file
-from ..versions import installed_version, source_hash
+from ..versions import inputs_key, source_hash
 
 #: The modules whose code (with all they import) computes what this cache holds: the fits, and
 #: the ``phong`` plugin they fit (registered with Mitsuba, so no module imports it).
@@ -52,12 +52,7 @@ def cache_key(kind: str, **inputs) -> str:
     """A hex digest of ``kind`` (what is cached) and the JSON of ``inputs``, with the source of
     the code that computes a fit (:data:`FIT_SOURCES` and what it imports), the versions of
     mitsuba and drjit and the active variant added."""
-    import mitsuba as mi
-
-    payload = {"kind": kind, "inputs": inputs, "source": source_hash(*FIT_SOURCES),
-               "mitsuba": installed_version("mitsuba"),
-               "drjit": installed_version("drjit"), "variant": mi.variant()}
-    return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:32]
+    return inputs_key(source_hash(*FIT_SOURCES), kind=kind, inputs=inputs)
 
 
 class FitCache:
