@@ -195,7 +195,11 @@ def _parse(parser, config, source, parameters, label):
             return state
         return parser.parse_file(config, source, **{k: str(v) for k, v in parameters.items()})
     except (RuntimeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"cannot load scene {label}: {one_line(mitsuba_message(exc))}") from None
+        from .legacy.upgrade_0x import legacy_hint  # a 0.x file that does not load: say how to upgrade it
+
+        raise ValueError(f"cannot load scene {label}: {one_line(mitsuba_message(exc))}"
+                         f"{legacy_hint(source, label)}") from None
+
 
 
 def _children(state, index, object_type):

@@ -285,3 +285,12 @@ def test_progress_is_a_bar_on_a_terminal_and_lines_elsewhere():
             assert "fit" in text and "fit 1/2: first" not in text  # rich's bar, not the log lines
         else:
             assert re.findall(r"^fit (\d)/2: (\w+) \(", text, re.M) == [("1", "first"), ("2", "second")]
+
+
+def test_a_mitsuba_0x_scene_that_does_not_load_says_how_to_upgrade_it(capsys):
+    """A technical artist's old scene: the one-line error names the fix, the upgrade command."""
+    status, _, err = run(["render", str(LEGACY), "--step", "lecture", "--size", "8", "--spp", "1", "-o",
+                          "never-written.png"], capsys)
+    assert status == 2 and "Traceback" not in err
+    assert "it is a Mitsuba 0.5.0 scene" in err and f"phongvsphys upgrade {LEGACY}" in err
+    assert len(err.strip().splitlines()) == 1

@@ -205,3 +205,22 @@ def drop_unknown_parameters(props, node_name: str) -> list[str]:
             changes.append(f"{node_name}: dropped {key}={props[key]} (Mitsuba 3's {props.plugin_name()} has no {key})")
             del props[key]
     return changes
+
+
+def legacy_hint(source, label: str) -> str:
+    """``"; it is a Mitsuba 0.x scene ..."`` when the file ``source`` declares a 0.x version
+    (Mitsuba 3 reads most of those, but not their spectra or renamed plugins), else ``""``."""
+    if not isinstance(source, str):
+        return ""
+    try:
+        for _, root in ET.iterparse(source, events=("start",)):  # the root's start tag only
+            version = (root.get("version") or "").strip()
+            break
+        else:
+            return ""
+    except (ET.ParseError, OSError, UnicodeDecodeError):
+        return ""
+    if not version.startswith("0."):
+        return ""
+    return (f"; it is a Mitsuba {version} scene: 'phongvsphys upgrade {label} -o NEW.xml' writes it "
+            f"for Mitsuba 3 (see the README's \"Import your own materials\")")
