@@ -625,3 +625,40 @@ def test_31_interrupting_a_local_cluster_sweep_prints_one_line(tmp_path):
     after = [line for line in rest.splitlines() if not line.startswith("sweep ")]  # points that landed meanwhile
     assert after == ["phongvsphys: interrupted"], rest
     assert len(PointStore(tmp_path / "out").keys()) >= 1
+
+
+def test_31_dask_cancel_bug_record_is_dropped_and_others_kept():
+    """Item 31, the flaky half: distributed's ``sync`` cancel callback raises ``NameError``
+    when Ctrl-C comes before its coroutine started, and Tornado logs the traceback. The
+    sweep's filter drops exactly that record; any other callback error still shows."""
+    import logging
+    import sys
+
+    from phongvsphys.sweep.runner import _drop_dask_cancel_bug
+
+    def sync():
+        def cancel():
+            if future is not None:  # noqa: F821 - bound later, as in distributed.utils.sync
+                pass
+        try:
+            cancel()
+        except NameError:
+            return logging.getLogger("tornado.application").makeRecord(
+                "tornado.application", logging.ERROR, __file__, 0,
+                "Exception in callback %r", ("functools.partial(<function sync.<locals>.cancel at 0x1>)",),
+                sys.exc_info())
+        future = None  # noqa: F841
+
+    _drop_dask_cancel_bug()
+    _drop_dask_cancel_bug()  # once only
+    log = logging.getLogger("tornado.application")
+    assert len(log.filters) == 1
+    bug = sync()
+    assert isinstance(bug.exc_info[1], NameError)
+    assert not log.filters[0].filter(bug)
+    try:
+        raise ZeroDivisionError("a callback of our own")
+    except ZeroDivisionError:
+        other = log.makeRecord("tornado.application", logging.ERROR, __file__, 0,
+                               "Exception in callback %r", ("f",), sys.exc_info())
+    assert log.filters[0].filter(other)

@@ -320,11 +320,34 @@ def _arrivals(pending, watch: _Watch):
         time.sleep(0.05)
 
 
+class _DaskCancelBug(logging.Filter):
+    """Drops one log record: distributed 2026.x's ``sync`` adds a ``cancel`` callback when
+    Ctrl-C arrives, which raises ``NameError`` on the client's loop if the interrupt came
+    before its coroutine started (``future`` is not yet bound in ``distributed.utils.sync``).
+    Tornado logs that traceback beside the sweep's ``phongvsphys: interrupted``; nothing was
+    running to cancel, so nothing is lost by dropping it."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        error = record.exc_info[1] if record.exc_info else None
+        return not (isinstance(error, NameError) and "'future'" in str(error)
+                    and "sync.<locals>.cancel" in record.getMessage())
+
+
+def _drop_dask_cancel_bug() -> None:
+    """Install :class:`_DaskCancelBug` on Tornado's callback logger, once; it stays, since
+    the callback may run after the sweep returns, while the process exits."""
+    log = logging.getLogger("tornado.application")
+    if not any(isinstance(f, _DaskCancelBug) for f in log.filters):
+        log.addFilter(_DaskCancelBug())
+
+
 def _run_on_dask(spec, todo, variant, workers, scheduler, client, finished,
                  wait_for_workers: float = WAIT_FOR_WORKERS) -> int:
     """Submit ``todo`` to a Dask cluster and hand each record to ``finished``; the number of
     worker processes the cluster had."""
     import distributed  # noqa: F401 - first: importing it sets its loggers' levels from Dask's config
+
+    _drop_dask_cancel_bug()
 
     # The client's own reconnection errors (a scheduler gone) are said by the sweep in one line.
     client_log = logging.getLogger("distributed.client")
