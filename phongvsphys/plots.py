@@ -137,7 +137,8 @@ def plot_reciprocity(analyses, stem) -> list[Path]:
         theta = np.append(rec.theta_o_deg - 0.5 * (rec.theta_o_deg[1] - rec.theta_o_deg[0]), 89.0)
         for col in range(n_i):
             ax = axes[col, row]
-            mesh = ax.pcolormesh(phi, theta, rec.relative_error[col], vmin=0.0, vmax=vmax, cmap="magma", shading="flat")
+            mesh = ax.pcolormesh(phi, theta, rec.relative_error[col], vmin=0.0, vmax=vmax, cmap="magma", shading="flat",
+                                 rasterized=True)  # 2000+ polar cells: one image in the SVG, not a path each
             ax.set_title(f"{short_label(a.label)}\ntheta_i = {rec.theta_i_deg[col]:g} deg, "
                          f"max {rec.relative_error[col].max():.1e}",
                          fontsize=7)
