@@ -70,6 +70,11 @@ def flip(reference: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, float]:
     import flip_evaluator
 
     reference, test = _check_pair(reference, test)
+    # Identical images: FLIP is 0 everywhere (flip_evaluator returns exactly that). A step that
+    # changes nothing in a scene (no environment, no spot light) compares two equal images,
+    # a quarter of a budget's comparisons on average, each as slow as any other.
+    if np.array_equal(reference, test):
+        return np.zeros(reference.shape[:2], dtype=np.float32), 0.0
     ref_black = float(_luminance(reference).max()) <= BLACK_LUMINANCE
     test_black = float(_luminance(test).max()) <= BLACK_LUMINANCE
     if ref_black and test_black:

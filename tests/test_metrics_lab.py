@@ -98,3 +98,23 @@ def test_the_budgets_float32_kernel_is_the_float64_formula_to_rounding():
                                rtol=1e-4, atol=2e-4)
     assert metrics.ciede2000_fast(rgb[:, None, :], rgb[:, None, :], 0.8).shape == (4000, 1)
     assert not metrics.ciede2000_fast(rgb, rgb, 0.8).any()  # identical colours: exactly 0
+
+
+def test_flip_of_identical_images_is_the_librarys_zero_without_calling_it(monkeypatch):
+    """A step that changes nothing compares two equal images: ``metrics.flip`` answers 0 for
+    them without the library, which gives exactly 0 too; one changed pixel goes to the
+    library and scores above 0."""
+    import flip_evaluator
+
+    image = np.random.default_rng(3).random((24, 24, 3), dtype=np.float32) * 2.0
+    library_map, library_mean, _ = flip_evaluator.evaluate(image, image.copy(), "HDR", applyMagma=False,
+                                                           parameters={"numExposures": metrics.FLIP_EXPOSURES})
+    assert library_mean == 0.0 and not np.asarray(library_map).any()
+    calls = []
+    monkeypatch.setattr(flip_evaluator, "evaluate", lambda *a, **k: calls.append(a) or (np.ones((24, 24)), 1.0, {}))
+    error_map, mean = metrics.flip(image, image.copy())
+    assert mean == 0.0 and error_map.shape == (24, 24) and not error_map.any() and not calls
+    changed = image.copy()
+    changed[5, 5] += 0.5
+    monkeypatch.undo()
+    assert metrics.flip(image, changed)[1] > 0.0
