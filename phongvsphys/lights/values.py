@@ -8,6 +8,7 @@ so a new light position or colour would compile a new kernel.
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import drjit as dr
@@ -97,17 +98,61 @@ def light_colours(light, main: str = "intensity") -> None:
     store(light, "specular", colour(specular, "specular"))
 
 
+#: The opaque constants of the current :func:`shared_constants` scope (``None``: none open).
+_SHARED: dict | None = None
+
+
+@contextlib.contextmanager
+def shared_constants():
+    """Within this scope an opaque constant of a given type and value is made once.
+
+    Two opaque constants of one value are two arrays to Dr.Jit, so the operations that read
+    them are different operations; several :func:`~phongvsphys.render.evaluator.shade` calls
+    traced into one kernel (one per combination of factors) then share nothing. In one scope
+    they read the same arrays, and Dr.Jit's value numbering merges whatever no factor changes.
+    A scope inside another uses the outer one's constants.
+    """
+    global _SHARED
+    outer = _SHARED
+    _SHARED = {} if outer is None else outer
+    try:
+        yield
+    finally:
+        _SHARED = outer
+
+
+def opaque(kind, value):
+    """``dr.opaque(kind, value)``, or the one of the open :func:`shared_constants` scope."""
+    if _SHARED is None:
+        return dr.opaque(kind, value)
+    key = (kind, value)
+    if key not in _SHARED:
+        _SHARED[key] = dr.opaque(kind, value)
+    return _SHARED[key]
+
+
+def shared_array(key, make):
+    """``make()`` (a Dr.Jit array made from a table: a light's sample points), made once per
+    ``key`` in the open :func:`shared_constants` scope; always anew outside one."""
+    if _SHARED is None:
+        return make()
+    key = ("array",) + tuple(key)
+    if key not in _SHARED:
+        _SHARED[key] = make()
+    return _SHARED[key]
+
+
 def opaque_colour(rgb):
-    return dr.opaque(mi.Color3f, tuple(rgb))
+    return opaque(mi.Color3f, tuple(float(c) for c in rgb))
 
 
 def opaque_scalar(value):
-    return dr.opaque(mi.Float, float(value))
+    return opaque(mi.Float, float(value))
 
 
 def opaque_vector(xyz):
-    return dr.opaque(mi.Vector3f, tuple(xyz))
+    return opaque(mi.Vector3f, tuple(float(c) for c in xyz))
 
 
 def opaque_point(xyz):
-    return dr.opaque(mi.Point3f, tuple(xyz))
+    return opaque(mi.Point3f, tuple(float(c) for c in xyz))

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import drjit as dr
 import mitsuba as mi
+import numpy as np
 
 from .. import model
 from ..lights.delta import OPENGL_MAX_EXPONENT
@@ -142,11 +143,19 @@ class ChainConvention:
         return self._light_term(sw, mat, light, surface.normal, surface.view, incidence, spot, 1.0, 1.0,
                                 visible, context)
 
+    #: Area lights of at most this many samples are summed sample by sample at the points'
+    #: width (the error budget's 4), instead of over (point, sample) pairs: no array of pairs
+    #: is evaluated, so every term of a :func:`shade` call, and of several calls traced
+    #: together (one per combination of factors), stays in one kernel.
+    SAMPLES_PER_POINT = 8
+
     def area_light(self, mat, light, surface, context):
         """Lecture: a point light at the centre (:meth:`~phongvsphys.lights.SurfaceLight.centre_emission`).
         ``light_shapes``: ``samples`` points over the surface, at the fixed quadrature points,
         or with a ``seed`` randomly shifted per shading point (unbiased, stratified). Each
         carries ``1/S`` of the light."""
+        if light.samples <= self.SAMPLES_PER_POINT:
+            return self._area_light_per_point(mat, light, surface, context)
         pairs = _AreaPairs(light, surface)
         sw = context.switches.at(pairs.point_index)
         incidence = light.centre_emission(pairs.position)
@@ -165,6 +174,31 @@ class ChainConvention:
         term = self._light_term(sw, mat.at(pairs.point_index), light, pairs.normal, pairs.view, incidence, 1.0,
                                 emitter_scale, _scalar(1.0 / pairs.sample_count), visible, context)
         return dr.block_sum(term, pairs.sample_count)
+
+    def _area_light_per_point(self, mat, light, surface, context):
+        """:meth:`area_light` as a sum over its samples, each at the points' width: the same
+        samples, random shift, shadow rays and weights, the samples added in their order."""
+        sw = context.switches
+        centre = light.centre_emission(surface.position)
+        shift = None
+        if sw.needed("light_shapes") and context.seed is not None:
+            shift = context.random_2d(context.point_ids(surface.count), stream=context.next_stream())
+        weight = _scalar(1.0 / light.samples)
+        total = None
+        for u, v in light.sample_uv().astype(np.float32).tolist():  # a loop over S samples, not points
+            incidence = centre
+            if sw.needed("light_shapes"):
+                uv = mi.Point2f(u, v) if shift is None else mi.Point2f(u, v) + shift
+                if shift is not None:
+                    uv = uv - dr.floor(uv)
+                incidence = light.emission_at(uv.x, uv.y, surface.position).select(sw.mask("light_shapes"), centre)
+            emitter_scale = sw.pick("area_units", incidence.emitter_area, 1.0)
+            visible = (_visible(context.visibility, surface.position, incidence, surface.geometric_normal)
+                       if sw.needed("shadows") else None)
+            term = self._light_term(sw, mat, light, surface.normal, surface.view, incidence, 1.0, emitter_scale,
+                                    weight, visible, context)
+            total = term if total is None else total + term
+        return total
 
     # ---- the ambient term and the environment -------------------------------------------
 

@@ -122,9 +122,15 @@ class FactorLanes:
     point's random numbers, so that copies of one point in different combinations draw the
     same samples (common random numbers). Used by
     :meth:`phongvsphys.render.lecture.LectureRenderer.render_combinations`.
+
+    ``flags`` ``None``: every point has the ``Factors`` of the :func:`shade` call (decided in
+    Python), and only the random numbers follow ``point_ids``. Several such calls traced into
+    one kernel share every value that no factor changes (Dr.Jit's value numbering merges
+    identical operations), which is how the budget shades many combinations of a ray at the
+    cost of little more than one.
     """
 
-    def __init__(self, flags: dict, point_ids):
+    def __init__(self, flags: dict | None, point_ids):
         self.flags, self.point_ids = flags, point_ids
 
 
@@ -134,7 +140,11 @@ class _Switches:
     def __init__(self, factors: Factors, lanes: FactorLanes | None = None):
         self.factors = factors
         self.lanes = lanes
-        if lanes is not None:
+        #: Lanes without flags: the factors are Python values, yet every version of a term is
+        #: built (``needed``), so that the random streams are numbered as in the traced kernel;
+        #: the versions not picked are never compiled.
+        self.literal_lanes = lanes is not None and lanes.flags is None
+        if lanes is not None and not self.literal_lanes:
             self.flags = lanes.flags
         elif factors.traced:
             self.flags = {n: dr.opaque(mi.Float, 1.0 if getattr(factors, n) else 0.0) > 0.5
@@ -142,11 +152,11 @@ class _Switches:
 
     @property
     def in_kernel(self) -> bool:
-        return self.factors.traced or self.lanes is not None
+        return self.factors.traced or (self.lanes is not None and not self.literal_lanes)
 
     def at(self, point_index):
         """The switches of the points ``point_index`` (for arrays of (point, sample) pairs)."""
-        if self.lanes is None:
+        if self.lanes is None or self.literal_lanes:
             return self
         view = _Switches(self.factors)
         view.lanes = self.lanes
@@ -165,7 +175,7 @@ class _Switches:
 
     def needed(self, name: str) -> bool:
         """Whether the ``on`` version of factor ``name`` must be computed at all."""
-        return self.in_kernel or getattr(self.factors, name)
+        return self.in_kernel or self.literal_lanes or getattr(self.factors, name)
 
 
 PRESETS = {"lecture": Factors(), "physical": Factors.all()}

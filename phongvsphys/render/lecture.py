@@ -223,11 +223,43 @@ class LectureRenderer:
                        reflectance=self._reflectance(textures, ray), part=part)
         return colour, combination, ray
 
-    def _render_part(self, part, keys, monte_carlo, trace_once) -> np.ndarray:
-        """The (len(keys), H, W, 3) images of one part of the sum for each set of factor names in ``keys``."""
+    def _shade_literal(self, part, group, member, combination, visibility, mc_seed):
+        """:func:`shade`'s ``part`` of one material's rays under one combination, its factors
+        Python values (:class:`~phongvsphys.render.factors.FactorLanes` without flags): traced
+        beside the other combinations of a batch, it shares what they compute alike."""
         import drjit as dr
         import mitsuba as mi
 
+        from .evaluator import shade
+        from .factors import FactorLanes
+
+        material, textures, ray = member
+        gb = self.gbuffer
+        return shade(dr.gather(mi.Point3f, gb.position, ray), dr.gather(mi.Vector3f, gb.normal, ray),
+                     dr.gather(mi.Point3f, gb.eye, ray), material, self.lights,
+                     convention=combination, visibility=visibility,
+                     geometric_normal=dr.gather(mi.Vector3f, gb.geometric_normal, ray),
+                     seed=None if mc_seed is None else mc_seed + 31 * group, env_samples=self.env_samples,
+                     environment=self.environment, lanes=FactorLanes(None, ray),
+                     reflectance=self._reflectance(textures, ray), part=part)
+
+    #: Bytes of the per-ray radiance of one batch of combinations (one array of the G-buffer's
+    #: rays per combination), at most: it bounds how many combinations share a kernel.
+    MAX_BATCH_BYTES = 256 << 20
+
+    def _render_part(self, part, keys, monte_carlo, trace_once) -> np.ndarray:
+        """The (len(keys), H, W, 3) images of one part of the sum for each set of factor names in ``keys``.
+
+        Each material's rays (in chunks of at most :attr:`MAX_LANES`) are shaded for a batch
+        of combinations in one kernel: one :func:`shade` call per combination, with the
+        factors as Python values, all traced before the kernel runs, their constants shared
+        (:func:`~phongvsphys.lights.values.shared_constants`), so that Dr.Jit's value numbering
+        computes once what no factor changes (the G-buffer's values, the light samples, most
+        of the BRDF). A batch holds as many combinations as :attr:`MAX_BATCH_BYTES` allows."""
+        import drjit as dr
+        import mitsuba as mi
+
+        from ..lights.values import shared_constants
         from .factors import RAY_FACTORS, TERM_FACTORS, Factors
         from .gbuffer import TracedOnce
 
@@ -239,21 +271,14 @@ class LectureRenderer:
         moving = [f for f in RAY_FACTORS if f in TERM_FACTORS[part]]
         variants = [Factors(**{f: bool(v >> k & 1) for k, f in enumerate(moving)}) for v in range(2 ** len(moving))]
 
-        def variant_of(flags):
-            index = dr.zeros(mi.UInt32, dr.width(next(iter(flags.values()))))
-            for k, f in enumerate(moving):
-                index += dr.select(flags[f], mi.UInt32(1 << k), mi.UInt32(0))
-            return index
+        def variant_of(combination) -> int:
+            return sum(1 << k for k, f in enumerate(moving) if getattr(combination, f))
 
-        per_batch = max(1, self.MAX_LANES // max(total, 1))
-        # A material's rays in chunks, so that a launch holds at most MAX_LANES lanes however
-        # many rays the G-buffer has (a chunk's lanes are its rays times the batch's combinations).
-        chunk = max(1, self.MAX_LANES // min(per_batch, len(combinations)))
         pieces = []  # (group, (material, textures, rays of the chunk), tracer)
         for group, (material, textures, rays) in enumerate(members):
-            for start in range(0, dr.width(rays), chunk):
+            for start in range(0, dr.width(rays), self.MAX_LANES):
                 piece = (material, textures, dr.gather(mi.UInt32, rays, dr.arange(
-                    mi.UInt32, start, min(start + chunk, dr.width(rays)))))
+                    mi.UInt32, start, min(start + self.MAX_LANES, dr.width(rays)))))
                 tracer = None
                 if trace_once and self.visibility is not None:
                     tracer = TracedOnce(self.visibility, dr.width(piece[2]))
@@ -261,27 +286,31 @@ class LectureRenderer:
                                                                      lambda flags, point: recorder, mc_seed),
                                   len(variants))
                 pieces.append((group, piece, tracer))
+        per_batch = max(1, self.MAX_BATCH_BYTES // max(12 * total, 1))
         images = np.empty((len(combinations), gb.height, gb.width, 3), dtype=np.float32)
         for first in range(0, len(combinations), per_batch):
             batch = combinations[first:first + per_batch]
-            size = len(batch)
-            radiance = dr.zeros(mi.Color3f, total * size)
+            # One array per combination: a second scatter into an array with a pending one
+            # would launch the first on its own.
+            radiance = [dr.zeros(mi.Color3f, total) for _ in batch]
             for group, piece, tracer in pieces:  # a loop over materials (and chunks of rays), not rays
-                width = dr.opaque(mi.UInt32, dr.width(piece[2]))
-                visibility_of = ((lambda flags, point, t=tracer, w=width: t.replay(variant_of(flags) * w + point))
-                                 if tracer is not None else (lambda flags, point: self.visibility))
-                colour, combination, ray = self._shade_lanes(part, group, piece, batch, visibility_of, mc_seed)
-                dr.scatter(radiance, mi.Color3f(colour), combination * dr.opaque(mi.UInt32, total) + ray)
-                dr.eval(radiance)  # one launch per chunk: its lanes' memory is freed before the next
-            ray_of_lane = dr.arange(mi.UInt32, total * size) % dr.opaque(mi.UInt32, total)
-            if part != "lights":  # what the camera sees of emitters belongs with the ambient term
-                radiance = radiance + dr.gather(mi.Color3f, gb.emitted, ray_of_lane)
-            radiance = radiance * dr.gather(mi.Color3f, gb.weight, ray_of_lane)
-            channels = [dr.block_sum(radiance[c], gb.spp) * (1.0 / gb.spp) for c in range(3)]
-            dr.eval(channels)
-            for c in range(3):  # one conversion per channel and batch
-                images[first:first + size, ..., c] = np.asarray(channels[c], dtype=np.float32).reshape(
-                    size, gb.height, gb.width)
+                width = dr.width(piece[2])
+                point = dr.arange(mi.UInt32, width)
+                with shared_constants():
+                    for target, combination in zip(radiance, batch):  # traced, then one launch
+                        visibility = (tracer.replay(point + variant_of(combination) * width) if tracer is not None
+                                      else self.visibility)
+                        colour = self._shade_literal(part, group, piece, combination, visibility, mc_seed)
+                        dr.scatter(target, mi.Color3f(colour), piece[2])
+                    dr.eval(radiance)
+            for index, values in enumerate(radiance, start=first):
+                if part != "lights":  # what the camera sees of emitters belongs with the ambient term
+                    values = values + gb.emitted
+                values = values * gb.weight
+                channels = [dr.block_sum(values[c], gb.spp) * (1.0 / gb.spp) for c in range(3)]
+                dr.eval(channels)
+                for c in range(3):
+                    images[index, ..., c] = np.asarray(channels[c], dtype=np.float32).reshape(gb.height, gb.width)
         return images
 
 

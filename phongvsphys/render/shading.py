@@ -18,7 +18,7 @@ import numpy as np
 
 from .. import model
 from ..lights import Material, SurfaceLight
-from ..lights.values import opaque_colour, opaque_point, opaque_scalar
+from ..lights.values import opaque, opaque_colour, opaque_point, opaque_scalar, shared_array
 
 # The opaque helpers under the short names the conventions use.
 _colour, _scalar, _point = opaque_colour, opaque_scalar, opaque_point
@@ -86,7 +86,9 @@ class _AreaPairs:
 
     def quadrature_uv(self, light: SurfaceLight):
         """The light's fixed quadrature points (:meth:`SurfaceLight.sample_uv`) of each pair."""
-        table = mi.Point2f(np.ascontiguousarray(light.sample_uv().T.astype(np.float32)))
+        uv = light.sample_uv()
+        table = shared_array(("sample_uv", uv.shape, uv.tobytes()),
+                             lambda: mi.Point2f(np.ascontiguousarray(uv.T.astype(np.float32))))
         return dr.gather(mi.Point2f, table, self.sample_index)
 
 
@@ -146,7 +148,7 @@ class _MaterialValues:
         # An integer shininess (the lecture's usual case) is raised by binary exponentiation,
         # its bits opaque: one kernel for all of them (model.clamped_power_bits).
         bits = model.exponent_bits(material.shininess)
-        self.shininess_bits = None if bits is None else tuple(dr.opaque(mi.Bool, b) for b in bits)
+        self.shininess_bits = None if bits is None else tuple(opaque(mi.Bool, bool(b)) for b in bits)
         self.emission = _colour(material.emission)
         self.energy_scale = _scalar(material.energy_scale)
         self.lobe = material.lobe
@@ -184,7 +186,7 @@ class _Context:
         self._stream = 0
         if seed is not None:
             # Opaque, so that a new seed reuses the compiled kernel.
-            self._seed_key = dr.opaque(mi.UInt32, int(seed) & 0xFFFFFFFF)
+            self._seed_key = opaque(mi.UInt32, int(seed) & 0xFFFFFFFF)
 
     #: Random streams one term of the sum may draw (the ambient term's, or one light's).
     STREAMS_PER_TERM = 16
