@@ -98,48 +98,70 @@ def light_colours(light, main: str = "intensity") -> None:
     store(light, "specular", colour(specular, "specular"))
 
 
-#: The opaque constants of the current :func:`shared_constants` scope (``None``: none open).
-_SHARED: dict | None = None
+class _SharedConstants:
+    """The opaque constants of one :func:`shared_constants` scope, by the order in which a
+    call asks for them (and their type and value): the n-th constant of each call is one
+    array, and two constants of one call are two, even of the same value (merging those
+    would make the kernel's code depend on which values coincide)."""
+
+    def __init__(self):
+        self.arrays: dict = {}
+        self.position = 0
+
+    @contextlib.contextmanager
+    def call(self):
+        """One traced call (one combination of factors): its constants counted from the first."""
+        self.position = 0
+        yield
+
+
+#: The open :func:`shared_constants` scope (``None``: none).
+_SHARED: _SharedConstants | None = None
 
 
 @contextlib.contextmanager
 def shared_constants():
-    """Within this scope an opaque constant of a given type and value is made once.
+    """Within this scope, calls that ask for the same opaque constants in the same order
+    (:meth:`_SharedConstants.call` around each) receive the same arrays.
 
     Two opaque constants of one value are two arrays to Dr.Jit, so the operations that read
     them are different operations; several :func:`~phongvsphys.render.evaluator.shade` calls
     traced into one kernel (one per combination of factors) then share nothing. In one scope
     they read the same arrays, and Dr.Jit's value numbering merges whatever no factor changes.
-    A scope inside another uses the outer one's constants.
+    Yields the scope; a scope inside another is the outer one.
     """
     global _SHARED
     outer = _SHARED
-    _SHARED = {} if outer is None else outer
+    _SHARED = _SharedConstants() if outer is None else outer
     try:
-        yield
+        yield _SHARED
     finally:
         _SHARED = outer
 
 
 def opaque(kind, value):
-    """``dr.opaque(kind, value)``, or the one of the open :func:`shared_constants` scope."""
+    """``dr.opaque(kind, value)``, or the open :func:`shared_constants` scope's for this place
+    in the call's sequence of constants."""
     if _SHARED is None:
         return dr.opaque(kind, value)
-    key = (kind, value)
-    if key not in _SHARED:
-        _SHARED[key] = dr.opaque(kind, value)
-    return _SHARED[key]
+    key = (_SHARED.position, kind, value)
+    _SHARED.position += 1
+    if key not in _SHARED.arrays:
+        _SHARED.arrays[key] = dr.opaque(kind, value)
+    return _SHARED.arrays[key]
 
 
 def shared_array(key, make):
     """``make()`` (a Dr.Jit array made from a table: a light's sample points), made once per
-    ``key`` in the open :func:`shared_constants` scope; always anew outside one."""
+    ``key`` and place in the call in the open :func:`shared_constants` scope; always anew
+    outside one."""
     if _SHARED is None:
         return make()
-    key = ("array",) + tuple(key)
-    if key not in _SHARED:
-        _SHARED[key] = make()
-    return _SHARED[key]
+    full = (_SHARED.position, "array") + tuple(key)
+    _SHARED.position += 1
+    if full not in _SHARED.arrays:
+        _SHARED.arrays[full] = make()
+    return _SHARED.arrays[full]
 
 
 def opaque_colour(rgb):

@@ -123,11 +123,11 @@ class FactorLanes:
     same samples (common random numbers). Used by
     :meth:`phongvsphys.render.lecture.LectureRenderer.render_combinations`.
 
-    ``flags`` ``None``: every point has the ``Factors`` of the :func:`shade` call (decided in
-    Python), and only the random numbers follow ``point_ids``. Several such calls traced into
-    one kernel share every value that no factor changes (Dr.Jit's value numbering merges
-    identical operations), which is how the budget shades many combinations of a ray at the
-    cost of little more than one.
+    ``flags`` ``None``: every point has the ``Factors`` of the :func:`shade` call (in Python,
+    or as opaque values of the call's own with ``traced``), and only the random numbers follow
+    ``point_ids``. Several such calls traced into one kernel share every value that no factor
+    changes (Dr.Jit's value numbering merges identical operations), which is how the budget
+    shades many combinations of a ray at little more than the cost of one.
     """
 
     def __init__(self, flags: dict | None, point_ids):
@@ -140,9 +140,9 @@ class _Switches:
     def __init__(self, factors: Factors, lanes: FactorLanes | None = None):
         self.factors = factors
         self.lanes = lanes
-        #: Lanes without flags: the factors are Python values, yet every version of a term is
-        #: built (``needed``), so that the random streams are numbered as in the traced kernel;
-        #: the versions not picked are never compiled.
+        #: Lanes without flags: the points share the call's factors (Python values, or opaque
+        #: ones with ``traced``); every version of a term is built (``needed``), so that the
+        #: random streams are numbered as in the per-point kernel.
         self.literal_lanes = lanes is not None and lanes.flags is None
         if lanes is not None and not self.literal_lanes:
             self.flags = lanes.flags

@@ -225,8 +225,12 @@ class LectureRenderer:
 
     def _shade_literal(self, part, group, member, combination, visibility, mc_seed):
         """:func:`shade`'s ``part`` of one material's rays under one combination, its factors
-        Python values (:class:`~phongvsphys.render.factors.FactorLanes` without flags): traced
-        beside the other combinations of a batch, it shares what they compute alike."""
+        switched by opaque values of its own (``traced``; :class:`~phongvsphys.render.factors.FactorLanes`
+        without flags gives the rays' random numbers): traced beside the other combinations
+        of a batch, it shares what they compute alike, and the kernel's code does not depend
+        on which combinations the batch holds (one compiled kernel serves every batch)."""
+        import dataclasses
+
         import drjit as dr
         import mitsuba as mi
 
@@ -237,7 +241,7 @@ class LectureRenderer:
         gb = self.gbuffer
         return shade(dr.gather(mi.Point3f, gb.position, ray), dr.gather(mi.Vector3f, gb.normal, ray),
                      dr.gather(mi.Point3f, gb.eye, ray), material, self.lights,
-                     convention=combination, visibility=visibility,
+                     convention=dataclasses.replace(combination, traced=True), visibility=visibility,
                      geometric_normal=dr.gather(mi.Vector3f, gb.geometric_normal, ray),
                      seed=None if mc_seed is None else mc_seed + 31 * group, env_samples=self.env_samples,
                      environment=self.environment, lanes=FactorLanes(None, ray),
@@ -246,6 +250,19 @@ class LectureRenderer:
     #: Bytes of the per-ray radiance of one batch of combinations (one array of the G-buffer's
     #: rays per combination), at most: it bounds how many combinations share a kernel.
     MAX_BATCH_BYTES = 256 << 20
+    #: Light terms (a light, or an area light's sample, times the combinations) in one kernel,
+    #: at most: LLVM's compile time grows faster than a kernel's size (measured on 2 cores:
+    #: 10,700 operations 0.8 s, 34,900 operations 3.6 s), and a cold kernel cache compiles each.
+    MAX_TERMS_PER_KERNEL = 48
+
+    def _terms(self, part) -> int:
+        """The light terms one :func:`shade` call of ``part`` traces (the ambient term: one)."""
+        from .conventions import ChainConvention
+
+        if part == "ambient":
+            return 1
+        return max(1, sum(light.samples if getattr(light, "samples", 0) <= ChainConvention.SAMPLES_PER_POINT
+                          and hasattr(light, "sample_uv") else 1 for light in self.lights if not light.is_ambient))
 
     def _render_part(self, part, keys, monte_carlo, trace_once) -> np.ndarray:
         """The (len(keys), H, W, 3) images of one part of the sum for each set of factor names in ``keys``.
@@ -286,7 +303,9 @@ class LectureRenderer:
                                                                      lambda flags, point: recorder, mc_seed),
                                   len(variants))
                 pieces.append((group, piece, tracer))
-        per_batch = max(1, self.MAX_BATCH_BYTES // max(12 * total, 1))
+        largest = max(1, min(self.MAX_BATCH_BYTES // max(12 * total, 1), self.MAX_TERMS_PER_KERNEL // self._terms(part)))
+        # Batches of equal size (give or take one): each size is a kernel to compile.
+        per_batch = -(-len(combinations) // -(-len(combinations) // largest))
         images = np.empty((len(combinations), gb.height, gb.width, 3), dtype=np.float32)
         for first in range(0, len(combinations), per_batch):
             batch = combinations[first:first + per_batch]
@@ -296,11 +315,14 @@ class LectureRenderer:
             for group, piece, tracer in pieces:  # a loop over materials (and chunks of rays), not rays
                 width = dr.width(piece[2])
                 point = dr.arange(mi.UInt32, width)
-                with shared_constants():
+                with shared_constants() as constants:
                     for target, combination in zip(radiance, batch):  # traced, then one launch
-                        visibility = (tracer.replay(point + variant_of(combination) * width) if tracer is not None
-                                      else self.visibility)
-                        colour = self._shade_literal(part, group, piece, combination, visibility, mc_seed)
+                        # The record's offset opaque: as a literal, the kernel's code would
+                        # depend on which combinations of the batch move the shadow rays.
+                        offset = dr.opaque(mi.UInt32, variant_of(combination) * width)
+                        visibility = tracer.replay(point + offset) if tracer is not None else self.visibility
+                        with constants.call():
+                            colour = self._shade_literal(part, group, piece, combination, visibility, mc_seed)
                         dr.scatter(target, mi.Color3f(colour), piece[2])
                     dr.eval(radiance)
             for index, values in enumerate(radiance, start=first):
