@@ -139,3 +139,31 @@ def test_rays_traced_once_give_the_images_of_rays_traced_per_lane(scene):
     np.testing.assert_array_equal(once, per_lane)
     shadows = [i for i, c in enumerate(sets) if "shadows" in c or "occlusion" in c]
     assert len({once[i].tobytes() for i in shadows}) > 1 and once.max() > 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scene", ["cornell_box.xml", "environment_occlusion.xml", "lecture_spot.xml"])
+def test_combinations_sharing_a_kernel_give_the_images_of_one_flag_per_lane(scene, monkeypatch):
+    """Large renders shade a batch of combinations in one kernel, one shade call each, sharing
+    what no factor changes (``_render_shared``); small ones give every lane its own flags
+    (``_render_lanes``). The two must give the same images bit for bit, for every part, with
+    an area light's samples, shadow rays replayed, spots and an environment map's occlusion."""
+    from phongvsphys import error_budget
+    from phongvsphys.render.lecture import LectureRenderer
+
+    prepared = error_budget._prepare(str(ROOT / "scenes" / scene), None, None, 4, 0, 24, None)
+    renderer = LectureRenderer(prepared.phong_scene, spp=4, seed=3, area_samples=4, env_samples=4, **prepared.lecture)
+    combinations = [(), Factors.names(), ("light_shapes",), ("shadows", "light_shapes", "inverse_square"),
+                    ("area_units", "normalised_lobe"), ("environment", "occlusion", "lambert_pi", "light_colour")]
+    calls = []
+    for path in ("_render_lanes", "_render_shared"):
+        monkeypatch.setattr(LectureRenderer, path, lambda self, *a, _f=getattr(LectureRenderer, path), _n=path:
+                            calls.append(_n) or _f(self, *a))
+    lanes = renderer.render_combinations(combinations)
+    monkeypatch.setattr(LectureRenderer, "SHARED_ABOVE_LANES", 0)
+    monkeypatch.setattr(LectureRenderer, "MAX_TERMS_PER_KERNEL", 8)  # several batches, of two sizes
+    shared = renderer.render_combinations(combinations)
+    assert calls == ["_render_lanes"] * 2 + ["_render_shared"] * 2
+    for index, (a, b) in enumerate(zip(lanes, shared)):
+        assert np.array_equal(a, b), (scene, combinations[index], float(np.abs(a - b).max()))
+    assert max(float(np.abs(image).max()) for image in lanes) > 0.0

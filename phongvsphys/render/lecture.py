@@ -264,38 +264,39 @@ class LectureRenderer:
         return max(1, sum(light.samples if getattr(light, "samples", 0) <= ChainConvention.SAMPLES_PER_POINT
                           and hasattr(light, "sample_uv") else 1 for light in self.lights if not light.is_ambient))
 
-    def _render_part(self, part, keys, monte_carlo, trace_once) -> np.ndarray:
-        """The (len(keys), H, W, 3) images of one part of the sum for each set of factor names in ``keys``.
+    #: Below this many lanes (rays x combinations) a part is shaded with one flag per lane
+    #: (:meth:`_render_lanes`): one kernel for all combinations, compiled once; above, the
+    #: combinations share a kernel's work (:meth:`_render_shared`), which costs a larger
+    #: kernel to compile but runs many times faster at the error budget's 256 x 256 x 64 rays.
+    SHARED_ABOVE_LANES = 1 << 22
 
-        Each material's rays (in chunks of at most :attr:`MAX_LANES`) are shaded for a batch
-        of combinations in one kernel: one :func:`shade` call per combination, with the
-        factors as Python values, all traced before the kernel runs, their constants shared
-        (:func:`~phongvsphys.lights.values.shared_constants`), so that Dr.Jit's value numbering
-        computes once what no factor changes (the G-buffer's values, the light samples, most
-        of the BRDF). A batch holds as many combinations as :attr:`MAX_BATCH_BYTES` allows."""
+    def _render_part(self, part, keys, monte_carlo, trace_once) -> np.ndarray:
+        """The (len(keys), H, W, 3) images of one part of the sum for each set of factor names in ``keys``."""
+        import drjit as dr
+
+        from .factors import RAY_FACTORS, TERM_FACTORS, Factors
+
+        combinations = [Factors.from_names(k) for k in keys]
+        total = dr.width(self.gbuffer.shape_index)
+        mc_seed = (self.seed * 7919 + 104729) if monte_carlo else None
+        moving = [f for f in RAY_FACTORS if f in TERM_FACTORS[part]]
+        variants = [Factors(**{f: bool(v >> k & 1) for k, f in enumerate(moving)}) for v in range(2 ** len(moving))]
+        render = self._render_lanes if total * len(combinations) <= self.SHARED_ABOVE_LANES else self._render_shared
+        return render(part, combinations, moving, variants, mc_seed, trace_once)
+
+    def _pieces(self, part, chunk, variants, mc_seed, trace_once) -> list:
+        """(group, (material, textures, rays of the chunk), tracer) for each material's rays in
+        chunks of at most ``chunk``, with their shadow rays recorded (:class:`TracedOnce`)."""
         import drjit as dr
         import mitsuba as mi
 
-        from ..lights.values import shared_constants
-        from .factors import RAY_FACTORS, TERM_FACTORS, Factors
         from .gbuffer import TracedOnce
 
-        combinations = [Factors.from_names(k) for k in keys]
-        gb = self.gbuffer
-        total = dr.width(gb.shape_index)
-        mc_seed = (self.seed * 7919 + 104729) if monte_carlo else None
-        members = self._members()
-        moving = [f for f in RAY_FACTORS if f in TERM_FACTORS[part]]
-        variants = [Factors(**{f: bool(v >> k & 1) for k, f in enumerate(moving)}) for v in range(2 ** len(moving))]
-
-        def variant_of(combination) -> int:
-            return sum(1 << k for k, f in enumerate(moving) if getattr(combination, f))
-
-        pieces = []  # (group, (material, textures, rays of the chunk), tracer)
-        for group, (material, textures, rays) in enumerate(members):
-            for start in range(0, dr.width(rays), self.MAX_LANES):
+        pieces = []
+        for group, (material, textures, rays) in enumerate(self._members()):
+            for start in range(0, dr.width(rays), chunk):
                 piece = (material, textures, dr.gather(mi.UInt32, rays, dr.arange(
-                    mi.UInt32, start, min(start + self.MAX_LANES, dr.width(rays)))))
+                    mi.UInt32, start, min(start + chunk, dr.width(rays)))))
                 tracer = None
                 if trace_once and self.visibility is not None:
                     tracer = TracedOnce(self.visibility, dr.width(piece[2]))
@@ -303,6 +304,82 @@ class LectureRenderer:
                                                                      lambda flags, point: recorder, mc_seed),
                                   len(variants))
                 pieces.append((group, piece, tracer))
+        return pieces
+
+    def _images(self, part, radiance, images, first) -> None:
+        """Box-filter the per-ray ``radiance`` of the combinations ``first, first + 1, ...``
+        (one array of combination-major rays) into ``images``."""
+        import drjit as dr
+        import mitsuba as mi
+
+        gb = self.gbuffer
+        total = dr.width(gb.shape_index)
+        size = dr.width(radiance) // max(total, 1)
+        ray_of_lane = dr.arange(mi.UInt32, total * size) % dr.opaque(mi.UInt32, total)
+        if part != "lights":  # what the camera sees of emitters belongs with the ambient term
+            radiance = radiance + dr.gather(mi.Color3f, gb.emitted, ray_of_lane)
+        radiance = radiance * dr.gather(mi.Color3f, gb.weight, ray_of_lane)
+        channels = [dr.block_sum(radiance[c], gb.spp) * (1.0 / gb.spp) for c in range(3)]
+        dr.eval(channels)
+        for c in range(3):  # one conversion per channel and batch
+            images[first:first + size, ..., c] = np.asarray(channels[c], dtype=np.float32).reshape(
+                size, gb.height, gb.width)
+
+    def _render_lanes(self, part, combinations, moving, variants, mc_seed, trace_once) -> np.ndarray:
+        """:meth:`_render_part` with one lane per ray and combination of a batch, each with its
+        own flags (:class:`~phongvsphys.render.factors.FactorLanes`), one launch per material and
+        chunk; a batch holds at most :attr:`MAX_LANES` lanes (at least one combination)."""
+        import drjit as dr
+        import mitsuba as mi
+
+        gb = self.gbuffer
+        total = dr.width(gb.shape_index)
+
+        def variant_of(flags):
+            index = dr.zeros(mi.UInt32, dr.width(next(iter(flags.values()))))
+            for k, f in enumerate(moving):
+                index += dr.select(flags[f], mi.UInt32(1 << k), mi.UInt32(0))
+            return index
+
+        per_batch = max(1, self.MAX_LANES // max(total, 1))
+        # A material's rays in chunks, so that a launch holds at most MAX_LANES lanes however
+        # many rays the G-buffer has (a chunk's lanes are its rays times the batch's combinations).
+        pieces = self._pieces(part, max(1, self.MAX_LANES // min(per_batch, len(combinations))), variants, mc_seed,
+                              trace_once)
+        images = np.empty((len(combinations), gb.height, gb.width, 3), dtype=np.float32)
+        for first in range(0, len(combinations), per_batch):
+            batch = combinations[first:first + per_batch]
+            radiance = dr.zeros(mi.Color3f, total * len(batch))
+            for group, piece, tracer in pieces:  # a loop over materials (and chunks of rays), not rays
+                width = dr.opaque(mi.UInt32, dr.width(piece[2]))
+                visibility_of = ((lambda flags, point, t=tracer, w=width: t.replay(variant_of(flags) * w + point))
+                                 if tracer is not None else (lambda flags, point: self.visibility))
+                colour, combination, ray = self._shade_lanes(part, group, piece, batch, visibility_of, mc_seed)
+                dr.scatter(radiance, mi.Color3f(colour), combination * dr.opaque(mi.UInt32, total) + ray)
+                dr.eval(radiance)  # one launch per chunk: its lanes' memory is freed before the next
+            self._images(part, radiance, images, first)
+        return images
+
+    def _render_shared(self, part, combinations, moving, variants, mc_seed, trace_once) -> np.ndarray:
+        """:meth:`_render_part` with each material's rays (in chunks of at most :attr:`MAX_LANES`)
+        shaded for a batch of combinations in one kernel: one :func:`shade` call per
+        combination (:meth:`_shade_literal`), all traced before the kernel runs, their constants
+        shared (:func:`~phongvsphys.lights.values.shared_constants`), so that Dr.Jit's value
+        numbering computes once what no factor changes (the G-buffer's values, the light
+        samples, most of the BRDF). A batch holds as many combinations as
+        :attr:`MAX_BATCH_BYTES` and :attr:`MAX_TERMS_PER_KERNEL` allow."""
+        import drjit as dr
+        import mitsuba as mi
+
+        from ..lights.values import shared_constants
+
+        gb = self.gbuffer
+        total = dr.width(gb.shape_index)
+
+        def variant_of(combination) -> int:
+            return sum(1 << k for k, f in enumerate(moving) if getattr(combination, f))
+
+        pieces = self._pieces(part, self.MAX_LANES, variants, mc_seed, trace_once)
         largest = max(1, min(self.MAX_BATCH_BYTES // max(12 * total, 1), self.MAX_TERMS_PER_KERNEL // self._terms(part)))
         # Batches of equal size (give or take one): each size is a kernel to compile.
         per_batch = -(-len(combinations) // -(-len(combinations) // largest))
@@ -326,13 +403,7 @@ class LectureRenderer:
                         dr.scatter(target, mi.Color3f(colour), piece[2])
                     dr.eval(radiance)
             for index, values in enumerate(radiance, start=first):
-                if part != "lights":  # what the camera sees of emitters belongs with the ambient term
-                    values = values + gb.emitted
-                values = values * gb.weight
-                channels = [dr.block_sum(values[c], gb.spp) * (1.0 / gb.spp) for c in range(3)]
-                dr.eval(channels)
-                for c in range(3):
-                    images[index, ..., c] = np.asarray(channels[c], dtype=np.float32).reshape(gb.height, gb.width)
+                self._images(part, values, images, index)
         return images
 
 
