@@ -51,18 +51,49 @@ def occluded_environment(mat, surface, radiance, context):
     """
     samples = context.env_samples
     count = surface.count
-    pair = dr.arange(mi.UInt32, count * samples)
-    point_index = pair // samples  # a literal divisor: no integer division per sample (see _AreaPairs)
-    p = dr.gather(mi.Point3f, surface.position, point_index)
-    n = dr.gather(mi.Vector3f, surface.normal, point_index)
-    geometric_n = dr.gather(mi.Vector3f, surface.geometric_normal, point_index)
-    v = dr.gather(mi.Vector3f, surface.view, point_index)
-    ids = dr.gather(mi.UInt32, context.point_ids(count), point_index) * samples + \
-        (pair - point_index * samples)
-    rng_choice = context.random_1d(ids, stream=context.next_stream())
-    sample = context.random_2d(ids, stream=context.next_stream())
+    # The lobe choice's, the direction's, and the map's own sampling's random streams.
+    streams = (context.next_stream(), context.next_stream())
+    if context.environment is not None and hasattr(context.environment, "sample"):
+        streams = streams + (context.next_stream(),)
+    if samples <= SAMPLES_PER_POINT:
+        # Sample by sample at the points' width: no (point, sample) array is evaluated, so the
+        # estimate stays in the kernel of its shade call (and is shared by the combinations of
+        # factors traced beside it, which all use it alike).
+        ids = context.point_ids(count) * samples
+        estimate = visible_fraction = None
+        for k in range(samples):  # a loop over the samples, not the points
+            e, f = _environment_samples(mat, surface.position, surface.normal, surface.geometric_normal,
+                                        surface.view, ids + k, radiance, context, streams)
+            estimate, visible_fraction = (e, f) if estimate is None else (estimate + e, visible_fraction + f)
+        per_point, visible_fraction = estimate / samples, visible_fraction / samples
+    else:
+        pair = dr.arange(mi.UInt32, count * samples)
+        point_index = pair // samples  # a literal divisor: no integer division per sample (see _AreaPairs)
+        ids = dr.gather(mi.UInt32, context.point_ids(count), point_index) * samples + \
+            (pair - point_index * samples)
+        estimate, fraction = _environment_samples(
+            mat.at(point_index), dr.gather(mi.Point3f, surface.position, point_index),
+            dr.gather(mi.Vector3f, surface.normal, point_index),
+            dr.gather(mi.Vector3f, surface.geometric_normal, point_index),
+            dr.gather(mi.Vector3f, surface.view, point_index), ids, radiance, context, streams)
+        per_point = mi.Color3f([dr.block_sum(estimate[c], samples) for c in range(3)]) / samples
+        visible_fraction = dr.block_sum(fraction, samples) / samples
+    one_sided = dr.dot(surface.normal, surface.view) > 0.0
+    return dr.select(one_sided, per_point, 0.0), visible_fraction
 
-    mat = mat.at(point_index)
+
+#: Environment samples per point up to which :func:`occluded_environment` sums them one by one
+#: at the points' width (the error budget's 4) instead of over (point, sample) pairs.
+SAMPLES_PER_POINT = 8
+
+
+def _environment_samples(mat, p, n, geometric_n, v, ids, radiance, context, streams):
+    """One sample of :func:`occluded_environment` per entry (of ``ids``, which seed it): the
+    estimate ``f (N.L) L V / pdf`` and the visible fraction's ``cos / pdf``; ``streams`` the
+    random streams of the lobe choice, the direction and (for a map that samples itself) the
+    map's direction, the same for every sample."""
+    rng_choice = context.random_1d(ids, stream=streams[0])
+    sample = context.random_2d(ids, stream=streams[1])
     # The phong BSDF's own mixture and density, in the local frame (N = +z).
     mixture = model.PhongMixture(mat.lobe, mat.specular_weight)
     frame = mi.Frame3f(n)
@@ -96,17 +127,14 @@ def occluded_environment(mat, surface, radiance, context):
         env_pdf_of_bsdf = environment.pdf(p, to_light)
         weight_bsdf = dr.select(valid, pdf / (pdf + env_pdf_of_bsdf), 0.0)
         estimate = brdf_cos(local_light) * environment.radiance(to_light) * inv_pdf * weight_bsdf
-        env_dir, env_radiance, env_pdf = environment.sample(p, context.random_2d(ids, stream=context.next_stream()))
+        env_dir, env_radiance, env_pdf = environment.sample(p, context.random_2d(ids, stream=streams[2]))
         env_local = frame.to_local(env_dir)
         env_valid = (mi.Frame3f.cos_theta(env_local) > 0.0) & (env_pdf > 0.0)
         env_visible = env_valid & _visible(context.visibility, p, _Incidence(env_dir, unbounded, False), geometric_n)
         pdf_b = bsdf_pdf(env_local)
         env_term = brdf_cos(env_local) * env_radiance * dr.select(env_visible, dr.rcp(dr.select(env_valid, env_pdf + pdf_b, 1.0)), 0.0)
         estimate = estimate + env_term  # f L V w_e / p_e with w_e = p_e / (p_e + p_b)
-    per_point = mi.Color3f([dr.block_sum(estimate[c], samples) for c in range(3)]) / samples
-    visible_fraction = dr.block_sum(cos_pdf * inv_pdf, samples) / samples
-    one_sided = dr.dot(surface.normal, surface.view) > 0.0
-    return dr.select(one_sided, per_point, 0.0), visible_fraction
+    return estimate, cos_pdf * inv_pdf
 
 
 
