@@ -143,8 +143,8 @@ class _Switches:
         #: Lanes without flags: the points share the call's factors (Python values, or opaque
         #: ones with ``traced``); every version of a term is built (``needed``), so that the
         #: random streams are numbered as in the per-point kernel.
-        self.literal_lanes = lanes is not None and lanes.flags is None
-        if lanes is not None and not self.literal_lanes:
+        self.uniform_lanes = lanes is not None and lanes.flags is None
+        if lanes is not None and not self.uniform_lanes:
             self.flags = lanes.flags
         elif factors.traced:
             self.flags = {n: dr.opaque(mi.Float, 1.0 if getattr(factors, n) else 0.0) > 0.5
@@ -152,11 +152,11 @@ class _Switches:
 
     @property
     def in_kernel(self) -> bool:
-        return self.factors.traced or (self.lanes is not None and not self.literal_lanes)
+        return self.factors.traced or (self.lanes is not None and not self.uniform_lanes)
 
     def at(self, point_index):
         """The switches of the points ``point_index`` (for arrays of (point, sample) pairs)."""
-        if self.lanes is None or self.literal_lanes:
+        if self.lanes is None or self.uniform_lanes:
             return self
         view = _Switches(self.factors)
         view.lanes = self.lanes
@@ -175,7 +175,7 @@ class _Switches:
 
     def needed(self, name: str) -> bool:
         """Whether the ``on`` version of factor ``name`` must be computed at all."""
-        return self.in_kernel or self.literal_lanes or getattr(self.factors, name)
+        return self.in_kernel or self.uniform_lanes or getattr(self.factors, name)
 
 
 PRESETS = {"lecture": Factors(), "physical": Factors.all()}

@@ -223,7 +223,7 @@ class LectureRenderer:
                        reflectance=self._reflectance(textures, ray), part=part)
         return colour, combination, ray
 
-    def _shade_literal(self, part, group, member, combination, visibility, mc_seed):
+    def _shade_combination(self, part, group, member, combination, visibility, mc_seed):
         """:func:`shade`'s ``part`` of one material's rays under one combination, its factors
         switched by opaque values of its own (``traced``; :class:`~phongvsphys.render.factors.FactorLanes`
         without flags gives the rays' random numbers): traced beside the other combinations
@@ -363,7 +363,7 @@ class LectureRenderer:
     def _render_shared(self, part, combinations, moving, variants, mc_seed, trace_once) -> np.ndarray:
         """:meth:`_render_part` with each material's rays (in chunks of at most :attr:`MAX_LANES`)
         shaded for a batch of combinations in one kernel: one :func:`shade` call per
-        combination (:meth:`_shade_literal`), all traced before the kernel runs, their constants
+        combination (:meth:`_shade_combination`), all traced before the kernel runs, their constants
         shared (:func:`~phongvsphys.lights.values.shared_constants`), so that Dr.Jit's value
         numbering computes once what no factor changes (the G-buffer's values, the light
         samples, most of the BRDF). A batch holds as many combinations as
@@ -399,7 +399,7 @@ class LectureRenderer:
                         offset = dr.opaque(mi.UInt32, variant_of(combination) * width)
                         visibility = tracer.replay(point + offset) if tracer is not None else self.visibility
                         with constants.call():
-                            colour = self._shade_literal(part, group, piece, combination, visibility, mc_seed)
+                            colour = self._shade_combination(part, group, piece, combination, visibility, mc_seed)
                         dr.scatter(target, mi.Color3f(colour), piece[2])
                     dr.eval(radiance)
             for index, values in enumerate(radiance, start=first):
