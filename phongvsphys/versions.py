@@ -40,6 +40,13 @@ def _package_modules(package_dir: Path) -> dict[str, Path]:
     return modules
 
 
+@lru_cache(maxsize=1024)
+def _parsed(path: Path, mtime_ns: int, size: int) -> ast.Module:
+    """The syntax tree of ``path``, parsed once per version of the file (its time and size):
+    every cache key of a process (fits, albedos, the report's scenes) reads the same files."""
+    return ast.parse(path.read_text(encoding="utf-8"))
+
+
 def import_graph(package_dir: Path | None = None, module_level: bool = False) -> dict[str, set[str]]:
     """Module -> the package's modules it imports, read from the source (an AST walk of every
     import, function-level ones included unless ``module_level``: then only what importing the
@@ -59,7 +66,7 @@ def import_graph(package_dir: Path | None = None, module_level: bool = False) ->
     for name, path in modules.items():
         here = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
         targets = set()
-        tree = ast.parse(path.read_text(encoding="utf-8"))
+        tree = _parsed(path, path.stat().st_mtime_ns, path.stat().st_size)
         nodes = [n for top_node in tree.body if not isinstance(top_node, (ast.FunctionDef, ast.AsyncFunctionDef))
                  for n in ast.walk(top_node)] if module_level else ast.walk(tree)
         for node in nodes:
