@@ -40,6 +40,9 @@ class SurfaceLight(Light):
     def reflected(self, convention, material, surface, context):
         return convention.area_light(material, self, surface, context)
 
+    def terms_per_point(self, samples_per_point: int) -> int:
+        return self.samples if self.samples <= samples_per_point else 1
+
     # The light's "intensity" is its radiance: lets code treat every light's colour alike.
     @property
     def intensity(self) -> tuple[float, float, float]:

@@ -47,6 +47,11 @@ class Light:
         """This light's term of ``convention`` (a :mod:`phongvsphys.render.conventions` object)."""
         return convention.point_light(material, self, surface, context)
 
+    def terms_per_point(self, samples_per_point: int) -> int:
+        """The light's terms in the kernel of one shade call: one, unless the convention sums
+        samples one by one at the points' width (up to ``samples_per_point`` of them)."""
+        return 1
+
     def own_falloff(self, incidence):
         """The light's own directional factor (a spot's falloff); 1 for lights without one."""
         return 1.0

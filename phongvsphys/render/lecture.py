@@ -261,8 +261,8 @@ class LectureRenderer:
 
         if part == "ambient":
             return 1
-        return max(1, sum(light.samples if getattr(light, "samples", 0) <= ChainConvention.SAMPLES_PER_POINT
-                          and hasattr(light, "sample_uv") else 1 for light in self.lights if not light.is_ambient))
+        return max(1, sum(light.terms_per_point(ChainConvention.SAMPLES_PER_POINT)
+                          for light in self.lights if not light.is_ambient))
 
     #: Below this many lanes (rays x combinations) a part is shaded with one flag per lane
     #: (:meth:`_render_lanes`): one kernel for all combinations, compiled once; above, the
