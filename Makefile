@@ -12,7 +12,7 @@ ANALYZE_BSDFS = 'diffuse:reflectance=0.5' \
                 'roughconductor:distribution=ggx,alpha=0.1,material=Au' \
                 'roughplastic:alpha=0.2,diffuse_reflectance=0.6/0.3/0.2'
 
-.PHONY: setup report test test-fast bench clean
+.PHONY: setup report test test-fast test-readme bench clean
 
 setup:
 	@bash .ci/setup.sh
@@ -31,6 +31,11 @@ test: setup
 # The edit-and-test loop: everything but the tests marked slow (under a minute on 2 cores).
 test-fast: setup
 	$(PY) -m pytest -q -m "not slow"
+
+# The README's commands that take minutes (make report, fit --all, bench, the cluster sweep...),
+# run as written; CI runs it after `make test` (about 15 minutes on 2 cores).
+test-readme: setup
+	$(PY) -m pytest -q --readme-full -m readme_full tests/test_readme.py
 
 bench: setup
 	$(PVP) bench

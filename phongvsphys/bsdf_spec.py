@@ -202,7 +202,9 @@ def _child_nodes(state, index) -> list[int]:
     import mitsuba as mi
 
     props = state.nodes[index].props
-    return [props[key].index() for key in props.keys() if isinstance(props[key], mi.Properties.ResolvedReference)]
+    # The property's type first: reading a colour (``props[key]``) casts it to the active
+    # variant's type, which fails (std::bad_cast) when no variant, or another one, is active.
+    return [props[key].index() for key in props.keys() if props.type(key) == mi.Properties.Type.ResolvedReference]
 
 
 def _chosen(spec: str, state, outermost: list[int], wanted: str) -> int:

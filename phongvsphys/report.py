@@ -52,7 +52,7 @@ from .output import (UNDEFINED, check_output_folder, dumps_strict, foreign_entri
                      strict_json, write_error)
 
 #: Film long side and samples per pixel of ``phongvsphys report`` by default, and of ``--quick``.
-DEFAULT_SIZE, DEFAULT_SPP = 64, 16
+DEFAULT_SIZE, DEFAULT_SPP = 256, 16
 QUICK_SIZE, QUICK_SPP = 32, 4
 #: report.json's format; bump when a key changes meaning (report.schema.json describes it).
 SCHEMA_ID = "phongvsphys-report/1"

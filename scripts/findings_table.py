@@ -1,25 +1,62 @@
-"""The README's findings table from the JSON of ``scripts/findings.py``."""
-import json, sys
-data = json.load(open(sys.argv[1]))
+"""The README's "What it finds" table, from the ``report.json`` that ``make report`` writes.
+
+    python scripts/findings_table.py reports/report.json
+
+prints one Markdown row per scene of that report: the lecture's total distance to the
+reference (raw / exposure-matched, with 95% intervals), the three largest steps beyond the
+units that are resolved and perceptible after matching exposure, the largest exposure-matched
+Shapley share, and the validation with the smallest bias it detects. The figures are the
+page's own (the same budgets, the same settings), so the README and the page cannot disagree.
+"""
+import json
+import sys
+
+#: Steps that convert the lecture's units into radiometric ones (not physics the reader tunes).
 UNITS = {"lambert_pi", "light_colour", "area_units", "inverse_square"}
-rows = []
-def fmt(v): return f"{v[0]:.1f} [{v[1]:.1f}, {v[2]:.1f}]"
-for name, d in data.items():
-    if "error" in d:
-        rows.append(f"| `{name}` | error: {d['error'][:80]} | | | | |"); continue
-    chain = {c["step"]: c for c in d["chain"]}
-    # findings: resolved + perceptible after exposure matching, excluding the units and the validation
-    found = [c for c in d["chain"] if c["step"] not in UNITS and c["step"] != "phong_direct"
-             and c["matched_rp"][0] and c["matched_rp"][1]]
-    found.sort(key=lambda c: -c["matched"][0])
-    top = ", ".join(f"{c['step']} {fmt(c['matched'])}" for c in found[:3]) or "none"
-    sh = d["shapley_matched"]
-    f, s = max(sh.items(), key=lambda kv: kv[1][0])
-    val = "passed" if d["validation"] else "**failed**"
-    untested = [k for k, v in d["tests"].items() if not v[2]]
-    det = [v[1] for k, v in d["tests"].items() if v[1] is not None and k.startswith("material:")]
-    detail = f" (detects {100*max(det):.0f}% on its least sensitive material)" if det else ""
-    rows.append(f"| `{name}` | {fmt(d['total'])} / {fmt(d['total_matched'])} | {top} | {f} {100*s[0]:.0f}% [{100*s[1]:.0f}, {100*s[2]:.0f}] | {val}{detail} |")
-print("| scene | lecture to reference: raw / exposure-matched | resolved and perceptible after matching exposure (the three largest beyond the units) | largest exposure-matched Shapley share | validation |")
-print("|---|---|---|---|---|")
-print("\n".join(rows))
+#: The validation step: the hack against Mitsuba's direct lighting, not a cause.
+VALIDATION = "phong_direct"
+
+
+def interval(estimate: dict) -> str:
+    """``value [low, high]`` of an estimate (one decimal)."""
+    return f"{estimate['value']:.1f} [{estimate['low']:.1f}, {estimate['high']:.1f}]"
+
+
+def row(name: str, budget: dict) -> str:
+    """The table row of one scene's budget (its report.json ``budget`` entry)."""
+    matched = {record["step"]: (record.get("matched") or {}).get("ciede2000") for record in budget["chain"]}
+    found = [(step, m) for step, m in matched.items() if step not in UNITS and step != VALIDATION
+             and m is not None and m["resolved"] and m["perceptible"]]
+    found.sort(key=lambda item: -item[1]["value"])
+    top = ", ".join(f"{step} {interval(m)}" for step, m in found[:3]) or "none"
+    total = budget["total"]
+    raw = {"value": total["estimate"], "low": total["low"], "high": total["high"]}
+    exposure = total["matched_verdict"]
+    exposure = {"value": exposure["estimate"], "low": exposure["low"], "high": exposure["high"]}
+    shapley = budget["shapley_detail"]["matched"]
+    largest = max(shapley["shares"], key=lambda k: shapley["shares"][k])
+    share = (f"{largest} {100 * shapley['shares'][largest]:.0f}% "
+             f"[{100 * shapley['low'][largest]:.0f}, {100 * shapley['high'][largest]:.0f}]")
+    validation = budget["validation"]
+    detected = [test["detectable"] for key, test in validation["tests"].items()
+                if key.startswith("material:") and test["detectable"] is not None]
+    verdict = "passed" if validation["passed"] else "**failed**"
+    if detected:
+        verdict += f" (detects {100 * max(detected):.0f}% on its least sensitive material)"
+    return f"| `{name}` | {interval(raw)} / {interval(exposure)} | {top} | {share} | {verdict} |"
+
+
+def main(path: str) -> None:
+    report = json.load(open(path, encoding="utf-8"))
+    print("| scene | lecture to reference: raw / exposure-matched | resolved and perceptible after matching "
+          "exposure (the three largest beyond the units) | largest exposure-matched Shapley share | validation |")
+    print("|---|---|---|---|---|")
+    for scene in report["scenes"]:
+        if scene.get("status") != "ok":
+            print(f"| `{scene['name']}` | error: {str(scene.get('error'))[:80]} | | | |")
+            continue
+        print(row(scene["name"], scene["budget"]))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])

@@ -7,11 +7,16 @@ Markers (registered in ``pyproject.toml``) name what a test needs beyond the pac
 - ``needs_llvm_pair``: a libLLVM that drjit aborts on *and* one it runs on (the probe's checks);
 - ``needs_new_llvm``: a libLLVM that drjit runs on (>= 16);
 - ``needs_drjit_1_5``: checks written for drjit 1.5's libLLVM requirements;
-- ``slow``: left out of the fast tier (``make test-fast``).
+- ``needs_gpu``: a CUDA device for drjit's CUDA backend (``cuda_*`` variants);
+- ``slow``: left out of the fast tier (``make test-fast``);
+- ``readme_full``: the README's commands that take minutes, run as written by ``make
+  test-readme`` (``pytest --readme-full``; ``.ci/run`` runs it after ``make test``), and left
+  out of ``make test`` (deselected, so that the suite stays within its minutes).
 
 A test whose need the machine lacks is skipped with the reason. ``.ci/setup.sh`` installs all
-of them, so on the README's set-up nothing skips: ``.ci/run`` sets ``PHONGVSPHYS_NO_SKIPS=1``,
-which makes a missing need an error instead of a skip.
+of them but a GPU, so on the README's set-up nothing else skips: ``.ci/run`` sets
+``PHONGVSPHYS_NO_SKIPS=1``, which makes a missing need an error instead of a skip (a missing
+GPU stays a skip: no set-up can install one).
 """
 
 import ctypes.util
@@ -70,14 +75,33 @@ def drjit_1_5_missing() -> str | None:
         f"written for drjit 1.5's libLLVM requirements, found drjit {drjit.__version__}"
 
 
+def gpu_missing() -> str | None:
+    """Why a test of the ``cuda_*`` variants cannot run here, or ``None``."""
+    import drjit
+
+    return None if drjit.has_backend(drjit.JitBackend.CUDA) else "needs a CUDA GPU (drjit finds no CUDA device)"
+
+
 NEEDS = {"needs_browser": browser_missing, "needs_osmesa": osmesa_missing,
          "needs_llvm_pair": llvm_pair_missing, "needs_new_llvm": new_llvm_missing,
-         "needs_drjit_1_5": drjit_1_5_missing}
+         "needs_drjit_1_5": drjit_1_5_missing, "needs_gpu": gpu_missing}
+#: Needs that no set-up installs: skipped with the reason even under ``PHONGVSPHYS_NO_SKIPS=1``.
+HARDWARE = {"needs_gpu"}
+
+
+def pytest_addoption(parser):
+    parser.addoption("--readme-full", action="store_true",
+                     help="run the README's commands that take minutes (marker readme_full), as written")
 
 
 def pytest_collection_modifyitems(config, items):
     """Skip a test whose need is missing, with the reason; with ``PHONGVSPHYS_NO_SKIPS=1``
     (what ``.ci/run`` sets: the README's set-up installs every need) refuse to run instead."""
+    if not config.getoption("--readme-full"):
+        full = [item for item in items if item.get_closest_marker("readme_full") is not None]
+        if full:
+            config.hook.pytest_deselected(items=full)
+            items[:] = [item for item in items if item.get_closest_marker("readme_full") is None]
     reasons = {}
     for item in items:
         for marker, why_missing in NEEDS.items():
@@ -86,7 +110,7 @@ def pytest_collection_modifyitems(config, items):
                     reasons[marker] = why_missing()
                 if reasons[marker]:
                     item.add_marker(pytest.mark.skip(reason=reasons[marker]))
-    missing = {marker: why for marker, why in reasons.items() if why}
+    missing = {marker: why for marker, why in reasons.items() if why and marker not in HARDWARE}
     if missing and os.environ.get("PHONGVSPHYS_NO_SKIPS") == "1":
         raise pytest.UsageError("PHONGVSPHYS_NO_SKIPS=1 but this machine lacks what tests need: " +
                                 "; ".join(f"{marker}: {why}" for marker, why in sorted(missing.items())))

@@ -35,7 +35,7 @@ PARSE_ONLY = {
     "phongvsphys sweep sweeps/gold_plastic.toml --out reports/sweep_gold_plastic": "36 budgets: a minute",
     "phongvsphys bench --json": "a benchmark: timed repetitions",
     "phongvsphys verify roughconductor:alpha=0.2 principled:roughness=0.3 --quick": "two BSDFs' chi-square tests",
-    "phongvsphys verify my_bsdf:k=0.4 --plugin my_bsdf.py -o reports/verify": "my_bsdf.py is the reader's own plugin",
+    "phongvsphys verify my_bsdf:k=0.4 --plugin examples/my_bsdf.py -o reports/verify": "a BSDF's full chi-square tests",
     "phongvsphys verify scenes/phong_spheres.xml#phong_red --quick --json": "a BSDF's chi-square tests",
     "phongvsphys import tests/data/obj/cornell_box.obj -o cornell_box": "covered by tests/test_obj_import.py",
     "phongvsphys sweep sweeps/gold_plastic.toml --out DIR --scheduler tcp://SCHEDULER:8786 --variant cuda_ad_rgb":
@@ -124,7 +124,7 @@ def test_the_legacy_upgrade_in_its_folder_parses():
 def scratch(tmp_path_factory):
     """A folder that sees the repository's inputs (scenes, sweeps, test data) and nothing else."""
     folder = tmp_path_factory.mktemp("readme")
-    for name in ("scenes", "sweeps"):
+    for name in ("scenes", "sweeps", "examples"):
         (folder / name).symlink_to(ROOT / name)
     shutil.copytree(ROOT / "tests" / "data", folder / "tests" / "data")  # upgrade writes beside its input
     return folder
@@ -194,3 +194,135 @@ def test_the_readme_python_blocks_run_as_written(scratch):
     assert done.returncode == 0, done.stderr[-3000:]
     for name in re.findall(r"write_bitmap\(\"([^\"]+)\"", script):
         assert (scratch / name).is_file(), name
+
+
+# ---------------------------------------------------------------------------------------------
+# The full tier: the commands above that take minutes, run as written. ``make test-readme``
+# (``pytest --readme-full -m readme_full``) runs it; ``.ci/run`` runs it after ``make test``,
+# which deselects it (its minutes would double the suite's).
+
+#: Commands that run in the repository itself: ``make report`` needs its Makefile and writes its
+#: ``reports/`` (ignored by git), and ``phongvsphys report --out reports`` after it reads the
+#: scenes it cached (the cache keys hold the scenes' paths). The others run in the scratch folder.
+IN_REPOSITORY = {"make report", "phongvsphys report --out reports"}
+#: The commands of the full tier, in the order a reader would run them: the report first, since
+#: the fits, sweep points and scene budgets it caches are what the later ones reuse.
+FULL = ["make report", "phongvsphys report --out reports",
+        *sorted(c for c in PARSE_ONLY if "SCHEDULER" not in c and c not in IN_REPOSITORY),
+        "cd tests/data/mitsuba_0.3_cornell && phongvsphys upgrade -D geometry=geometry.xml scene.xml -o NEW/scene.xml"]
+
+
+def _full_environment(cache: Path) -> dict:
+    """The environment of a reader's shell: the project's ``phongvsphys`` and ``dask`` first on
+    the PATH, the report's scene cache on (conftest switches it off for the suite), one cache
+    folder for the whole tier (``cache``) so that later commands reuse what earlier ones cached."""
+    import os
+    import sys
+
+    env = dict(os.environ, PHONGVSPHYS_REPORT_CACHE="1", XDG_CACHE_HOME=str(cache))
+    env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
+    return env
+
+
+@pytest.fixture(scope="module")
+def full_cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("readme-cache")
+
+
+def _written(command: str, folder: Path) -> list[Path]:
+    """The outputs a command names (``-o``, ``--out``, ``--xml``), under ``folder``."""
+    argv = shlex.split(command.split("&&")[-1])
+    names = [argv[i + 1] for i, word in enumerate(argv[:-1]) if word in ("-o", "--out", "--xml")]
+    if "&&" in command:
+        folder = folder / shlex.split(command)[1]  # the "cd FOLDER" before it
+    return [folder / name for name in names]
+
+
+@pytest.mark.readme_full
+@pytest.mark.parametrize("command", FULL)
+def test_the_readme_command_runs_in_full(command, scratch, full_cache):
+    """The command as written, in a shell: exit status 0; every output it names written; the
+    report's every scene computed; ``--json`` output that parses."""
+    import json
+    import subprocess
+
+    folder = ROOT if command in IN_REPOSITORY else scratch
+    done = subprocess.run(["bash", "-c", command], cwd=folder, env=_full_environment(full_cache),
+                          capture_output=True, text=True, timeout=3600)
+    assert done.returncode == 0, (done.stdout[-2000:], done.stderr[-3000:])
+    if command == "make report":
+        data = json.loads((ROOT / "reports" / "report.json").read_text(encoding="utf-8"))
+        assert len(data["scenes"]) == 22 and data["failed"] == []
+        assert data["settings"]["size"] >= 256  # the issue's readable default
+        for name in ("analyze", "fit", "sweep_gold_plastic"):
+            assert any((ROOT / "reports" / name).iterdir()), name
+    for target in _written(command, folder):
+        assert target.exists() and (target.is_file() or any(target.iterdir())), target
+    if "--json" in command:
+        json.loads(done.stdout)
+    if command == "phongvsphys report --out reports":
+        entries = json.loads((ROOT / "reports" / "report.json").read_text(encoding="utf-8"))["scenes"]
+        assert all(e["cached"] for e in entries), "the report did not reuse make report's scenes"
+
+
+def _cluster_sweep(command: str, out: Path, variant: str | None = None):
+    """The README's three cluster commands, as written with ``SCHEDULER`` = this machine and
+    ``DIR`` = ``out`` (and, with ``variant``, that variant for the README's ``cuda_ad_rgb``):
+    a scheduler, one worker, the sweep, with an empty cache of their own beside ``out`` (so
+    that the worker computes every point); the sweep's exit status and output."""
+    import socket
+    import subprocess
+    import time
+
+    env = _full_environment(out.parent / "cache")
+    lines = [c for c in readme_commands() if c.startswith("dask ")] + [command]
+    filled = [c.replace("SCHEDULER", "127.0.0.1").replace("DIR", str(out)) for c in lines]
+    if variant is not None:
+        filled[-1] = filled[-1].replace("cuda_ad_rgb", variant)
+    with socket.socket() as probe:
+        if probe.connect_ex(("127.0.0.1", 8786)) == 0:
+            pytest.fail("port 8786 (the README's scheduler port) is taken on this machine")
+    servers = [subprocess.Popen(shlex.split(c), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+               for c in filled[:2]]
+    try:
+        time.sleep(2.0)
+        assert all(s.poll() is None for s in servers), "the scheduler or the worker exited"
+        return subprocess.run(shlex.split(filled[2]), env=env, capture_output=True, text=True, timeout=1800)
+    finally:
+        for server in servers:
+            server.terminate()
+        for server in servers:
+            try:
+                server.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                server.kill()
+
+
+CLUSTER_SWEEP = next(c for c in PARSE_ONLY if "SCHEDULER" in c)
+
+
+@pytest.mark.readme_full
+@pytest.mark.needs_gpu
+def test_the_readme_cluster_commands_run_as_written(tmp_path):
+    """A scheduler, a worker and the sweep on ``cuda_ad_rgb``, as the README has them."""
+    done = _cluster_sweep(CLUSTER_SWEEP, tmp_path / "sweep")
+    assert done.returncode == 0, done.stderr[-3000:]
+    _assert_every_point_stored(tmp_path / "sweep")
+
+
+def _assert_every_point_stored(folder: Path):
+    import json
+
+    keys = json.loads((folder / "sweep.json").read_text(encoding="utf-8"))["keys"]
+    assert len(keys) == 36  # sweeps/gold_plastic.toml's 2 x 3 x 3 x 2 points
+    assert len(list((folder / "points").glob("*.parquet"))) == 36 and (folder / "atlas" / "atlas.json").is_file()
+
+
+@pytest.mark.readme_full
+def test_the_readme_cluster_commands_run_on_this_machines_variant(tmp_path):
+    """The same three commands with the one change a machine without a GPU forces: the sweep's
+    ``--variant`` is ``llvm_ad_rgb``. Every point is computed by the worker the README starts."""
+    done = _cluster_sweep(CLUSTER_SWEEP, tmp_path / "sweep", variant="llvm_ad_rgb")
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "36 point(s)" in done.stdout + done.stderr and "failed 0, remaining 0" in done.stdout + done.stderr
+    _assert_every_point_stored(tmp_path / "sweep")

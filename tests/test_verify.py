@@ -308,3 +308,22 @@ def test_sizes_quick_are_smaller():
     quick, full = Sizes.quick(), Sizes()
     assert quick.chi2_samples < full.chi2_samples and quick.queries < full.queries
     assert min(full.chi2_angles) == 0.0 and max(full.chi2_angles) >= 85.0  # a grazing angle
+
+
+@pytest.mark.slow
+def test_a_bsdf_of_a_scene_file_parses_before_any_variant_is_set():
+    """``verify FILE.xml#ID`` parses its specs before it sets a variant: a BSDF with colour
+    properties among the file's nodes must not be read as the (absent) variant's colour type
+    (it raised std::bad_cast, a traceback, on the README's own command)."""
+    import subprocess
+    import sys
+
+    code = ("from phongvsphys.bsdf_spec import parse_bsdf_spec\n"
+            "import mitsuba as mi\n"
+            "assert mi.variant() is None\n"
+            "spec = parse_bsdf_spec('scenes/phong_spheres.xml#phong_red')\n"
+            "print(spec)\n")
+    done = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).resolve().parents[1],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "phong" in done.stdout
