@@ -212,6 +212,16 @@ FULL = ["make report", "phongvsphys report --out reports",
         "cd tests/data/mitsuba_0.3_cornell && phongvsphys upgrade -D geometry=geometry.xml scene.xml -o NEW/scene.xml"]
 
 
+#: Commands whose documented exit status is not 0, with what their output must say: the README's
+#: "What it found" table has Mitsuba 3.9.1's ``principled`` fail ``gradient`` and ``components``,
+#: and ``verify`` exits 1 when a check fails.
+EXPECTED_FAILURES = {
+    "phongvsphys verify roughconductor:alpha=0.2 principled:roughness=0.3 --quick":
+        (1, ["roughconductor(alpha=0.2): passed every check", "principled(roughness=0.3): FAILED",
+             "gradient       FAIL", "components     FAIL"]),
+}
+
+
 def _full_environment(cache: Path) -> dict:
     """The environment of a reader's shell: the project's ``phongvsphys`` and ``dask`` first on
     the PATH, the report's scene cache on (conftest switches it off for the suite), one cache
@@ -241,15 +251,18 @@ def _written(command: str, folder: Path) -> list[Path]:
 @pytest.mark.readme_full
 @pytest.mark.parametrize("command", FULL)
 def test_the_readme_command_runs_in_full(command, scratch, full_cache):
-    """The command as written, in a shell: exit status 0; every output it names written; the
-    report's every scene computed; ``--json`` output that parses."""
+    """The command as written, in a shell: exit status 0 (or the documented one,
+    :data:`EXPECTED_FAILURES`); every output it names written; the report's every scene
+    computed; ``--json`` output that parses."""
     import json
     import subprocess
 
     folder = ROOT if command in IN_REPOSITORY else scratch
     done = subprocess.run(["bash", "-c", command], cwd=folder, env=_full_environment(full_cache),
                           capture_output=True, text=True, timeout=3600)
-    assert done.returncode == 0, (done.stdout[-2000:], done.stderr[-3000:])
+    status, words = EXPECTED_FAILURES.get(command, (0, []))
+    assert done.returncode == status, (done.stdout[-2000:], done.stderr[-3000:])
+    assert [w for w in words if w not in done.stdout] == [], done.stdout[-3000:]
     if command == "make report":
         data = json.loads((ROOT / "reports" / "report.json").read_text(encoding="utf-8"))
         assert len(data["scenes"]) == 22 and data["failed"] == []
