@@ -339,3 +339,56 @@ def test_the_readme_cluster_commands_run_on_this_machines_variant(tmp_path):
     assert done.returncode == 0, done.stderr[-3000:]
     assert "36 point(s)" in done.stdout + done.stderr and "failed 0, remaining 0" in done.stdout + done.stderr
     _assert_every_point_stored(tmp_path / "sweep")
+
+
+@pytest.mark.readme_full
+@pytest.mark.needs_browser
+def test_the_default_report_fits_a_projector_and_a_laptop():
+    """The page ``make report`` wrote above (256 px renders, 512 CSS px where shown at twice
+    their size), in headless Chromium at 1024 and 1400 px: no horizontal scroll, no element past
+    the right edge, no image taller than the window (tests/test_browser.py checks the same on a
+    small report; this is the default one a reader opens)."""
+    import shutil
+    import tempfile
+    import time
+
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    page = ROOT / "reports" / "index.html"
+    assert page.is_file(), "make report (the first test of this tier) wrote no page"
+    options = webdriver.ChromeOptions()
+    options.binary_location = shutil.which("chromium")
+    for argument in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                     "--no-first-run", f"--user-data-dir={tempfile.mkdtemp(prefix='chromium-')}",
+                     "--window-size=1024,900"):
+        options.add_argument(argument)
+    driver = webdriver.Chrome(service=Service(shutil.which("chromedriver")), options=options)
+    try:
+        driver.get(page.as_uri())
+        deadline = time.monotonic() + 120.0  # every image loaded (a render's size is known once it is)
+        while not driver.execute_script("return [...document.images].every(i => i.complete)"):
+            assert time.monotonic() < deadline, "the page's images did not load in 120 s"
+            time.sleep(0.2)
+        for width in (1024, 1400):
+            driver.set_window_size(width, 900)
+            inner = driver.execute_script("return document.documentElement.clientWidth")
+            assert driver.execute_script("return document.documentElement.scrollWidth") <= inner, width
+            past = driver.execute_script(
+                "return [...document.querySelectorAll('img, svg, table, figure, canvas')]"
+                ".filter(e => e.getBoundingClientRect().right > arguments[0] + 1)"
+                ".map(e => e.tagName + ' ' + (e.getAttribute('src') || e.className))", inner)
+            assert past == [], (width, past[:5])
+            tall = driver.execute_script(
+                "return [...document.querySelectorAll('img')]"
+                ".filter(e => e.getBoundingClientRect().height > window.innerHeight)"
+                ".map(e => e.getAttribute('src'))")
+            assert tall == [], (width, tall[:5])
+        # The renders themselves (each step's preview at the matched exposure) are the 256 px default.
+        sizes = driver.execute_script(
+            "return [...document.querySelectorAll('img')]"
+            ".filter(e => decodeURIComponent(e.getAttribute('src') || '').endsWith('@+0.png'))"
+            ".map(e => Math.max(e.naturalWidth, e.naturalHeight))")
+        assert len(sizes) >= 22 * 13 and min(sizes) == 256, sorted(set(sizes))
+    finally:
+        driver.quit()
