@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import phongvsphys
+from helpers import headless_chromium
 from phongvsphys.report import QUICK_SIZE, QUICK_SPP, build_report
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -21,31 +22,13 @@ SCENES = [str(ROOT / "scenes" / "phong_spheres.xml"), str(ROOT / "scenes" / "lec
 pytestmark = [pytest.mark.needs_browser, pytest.mark.slow]  # conftest: skipped, with the reason, without Chromium
 
 
-def _binaries():
-    """Chromium and its WebDriver, wherever the PATH has them."""
-    import shutil
-
-    return shutil.which("chromium"), shutil.which("chromedriver")
-
-
 @pytest.fixture(scope="module")
 def page(tmp_path_factory):
     """The quick report of two scenes, open in headless Chromium: (driver, report folder)."""
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
-
     phongvsphys.set_variant("llvm_ad_rgb")
     out = tmp_path_factory.mktemp("browser") / "report"
     build_report(SCENES, out, size=QUICK_SIZE, spp=QUICK_SPP)
-    chromium, chromedriver = _binaries()
-    options = webdriver.ChromeOptions()
-    options.binary_location = chromium
-    for argument in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                     "--no-first-run", f"--user-data-dir={tempfile.mkdtemp(prefix='chromium-')}",
-                     "--window-size=1280,1600"):
-        options.add_argument(argument)
-    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    driver = webdriver.Chrome(service=Service(chromedriver), options=options)
+    driver = headless_chromium(1280, 1600, logging=True)
     try:
         driver.get((out / "index.html").as_uri())
         wait_for_images(driver)

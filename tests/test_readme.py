@@ -348,22 +348,13 @@ def test_the_default_report_fits_a_projector_and_a_laptop():
     their size), in headless Chromium at 1024 and 1400 px: no horizontal scroll, no element past
     the right edge, no image taller than the window (tests/test_browser.py checks the same on a
     small report; this is the default one a reader opens)."""
-    import shutil
-    import tempfile
     import time
 
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
+    from helpers import headless_chromium
 
     page = ROOT / "reports" / "index.html"
     assert page.is_file(), "make report (the first test of this tier) wrote no page"
-    options = webdriver.ChromeOptions()
-    options.binary_location = shutil.which("chromium")
-    for argument in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                     "--no-first-run", f"--user-data-dir={tempfile.mkdtemp(prefix='chromium-')}",
-                     "--window-size=1024,900"):
-        options.add_argument(argument)
-    driver = webdriver.Chrome(service=Service(shutil.which("chromedriver")), options=options)
+    driver = headless_chromium(1024, 900)
     try:
         driver.get(page.as_uri())
         deadline = time.monotonic() + 120.0  # every image loaded (a render's size is known once it is)
