@@ -120,20 +120,23 @@ def test_screenshot_is_not_blank(page):
 
 
 def compare_state(box) -> dict:
-    """What the widget shows and says: the selects, the two images' and the map's files, the captions."""
-    from selenium.webdriver.support.ui import Select
+    """What the widget shows and says: the selects, the two images' and the map's files, the captions.
 
-    def step_of(img):  # ./SCENE/STEP%40%2B0.png -> STEP
-        return img.get_attribute("src").rsplit("/", 1)[1].split("%40")[0]
+    Read in one script (one WebDriver round trip instead of fifteen); ``text`` is what the
+    reader sees (``innerText``, as WebDriver's ``.text``), ``src`` the resolved address."""
+    state = box.parent.execute_script(
+        """const box = arguments[0], one = s => box.querySelector(s);
+        const chosen = s => { const e = one(s); return e.options[e.selectedIndex].text; };
+        return {a: chosen('.step-a'), b: chosen('.step-b'), under: one('img.under').src, over: one('img.over').src,
+                map: one('img.delta').src, map_shown: getComputedStyle(one('img.delta')).visibility === 'visible',
+                caption: one('.compare-caption').innerText.trim(), map_caption: one('.delta-caption').innerText.trim()};""",
+        box)
 
-    return {"a": Select(box.find_element("css selector", ".step-a")).first_selected_option.text,
-            "b": Select(box.find_element("css selector", ".step-b")).first_selected_option.text,
-            "under": step_of(box.find_element("css selector", "img.under")),
-            "over": step_of(box.find_element("css selector", "img.over")),
-            "map": box.find_element("css selector", "img.delta").get_attribute("src").rsplit("/", 1)[1],
-            "map_shown": box.find_element("css selector", "img.delta").value_of_css_property("visibility") == "visible",
-            "caption": box.find_element("css selector", ".compare-caption").text,
-            "map_caption": box.find_element("css selector", ".delta-caption").text}
+    def step_of(src):  # ./SCENE/STEP%40%2B0.png -> STEP
+        return src.rsplit("/", 1)[1].split("%40")[0]
+
+    return {**state, "under": step_of(state["under"]), "over": step_of(state["over"]),
+            "map": state["map"].rsplit("/", 1)[1]}
 
 
 @pytest.mark.slow

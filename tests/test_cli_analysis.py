@@ -22,6 +22,14 @@ def run(argv, capsys):
     return status, captured.out, captured.err
 
 
+def _undrawn_figures(analyses, curves, out_dir):
+    """:func:`phongvsphys.plots.plot_analyses`' files (two of its names), written without drawing."""
+    paths = [out_dir / f"{stem}.{suffix}" for stem in ("lobes_linear", "albedo") for suffix in ("png", "svg")]
+    for path in paths:
+        path.write_bytes(b"undrawn")
+    return paths
+
+
 @pytest.mark.slow
 def test_analyze_overlays_bsdfs_and_writes_figures_and_data(tmp_path, capsys):
     out = tmp_path / "analyze"
@@ -161,11 +169,14 @@ def test_analyze_again_with_the_same_inputs_leaves_its_folder_and_any_change_ana
     """What a second ``make report`` does: an ``analyze`` whose folder holds the output of the
     same BSDFs, sizes, seed and code does nothing; another seed, a removed figure or
     ``--no-cache`` analyses again."""
-    from phongvsphys import analysis
+    from phongvsphys import analysis, plots
 
     calls = []
     original = analysis.analyze_bsdf
     monkeypatch.setattr(analysis, "analyze_bsdf", lambda *a, **k: calls.append(1) or original(*a, **k))
+    # The figures as files of their own names, undrawn: this test is about when analyze runs
+    # (drawing them, 4 s a run, is test_analyze_overlays_bsdfs_and_writes_figures_and_data's).
+    monkeypatch.setattr(plots, "plot_analyses", _undrawn_figures)
     out = tmp_path / "analyze"
     argv = ["analyze", "diffuse:reflectance=0.5", "--quick", "--out", str(out)]
     status, _, stderr = run(argv, capsys)

@@ -707,11 +707,19 @@ def test_review2_item21_an_unknown_or_repeated_stand_in_id_is_refused(tmp_path, 
 
 
 @pytest.mark.slow
-def test_review2_item26_scenes_named_analyze_and_fit_do_not_take_over_the_brdf_sections(tmp_path, capsys):
+def test_review2_item26_scenes_named_analyze_and_fit_do_not_take_over_the_brdf_sections(tmp_path, capsys,
+                                                                                       monkeypatch):
     """Scenes ``analyze.xml`` / ``fit.xml`` got the folders ``analyze/`` and ``fit/``: from the
     second run on the page showed their renders as the BRDF analysis and the fit table, and
     ``analyze --out R/analyze`` was refused. Those names are the other commands': a scene
     never takes them."""
+    from phongvsphys import plots
+
+    def undrawn(analyses, curves, out_dir):  # whether analyze may write there, not its drawing (4 s)
+        (out_dir / "albedo.png").write_bytes(b"undrawn")
+        return [out_dir / "albedo.png"]
+
+    monkeypatch.setattr(plots, "plot_analyses", undrawn)
     scenes = [write_scene(tmp_path / "scenes", name) for name in ("analyze.xml", "fit.xml")]
     out = tmp_path / "out"
     for _ in range(2):
