@@ -62,12 +62,17 @@ def screenshots(report: Path, index: int, out: Path) -> list[Path]:
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 
+    profile = tempfile.mkdtemp(prefix="chromium-")  # removed after the browser quits
     options = webdriver.ChromeOptions()
     options.binary_location = shutil.which("chromium")
     for argument in ("--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars", "--no-first-run",
-                     f"--user-data-dir={tempfile.mkdtemp(prefix='chromium-')}"):
+                     f"--user-data-dir={profile}"):
         options.add_argument(argument)
-    driver = webdriver.Chrome(service=Service(shutil.which("chromedriver")), options=options)
+    try:
+        driver = webdriver.Chrome(service=Service(shutil.which("chromedriver")), options=options)
+    except BaseException:
+        shutil.rmtree(profile, ignore_errors=True)
+        raise
     written = []
     try:
         for width in (1024, 1400):
@@ -84,7 +89,10 @@ def screenshots(report: Path, index: int, out: Path) -> list[Path]:
         written.append(out / "overview.png")
         written[-1].write_bytes(driver.find_element("css selector", "table.overview").screenshot_as_png)
     finally:
-        driver.quit()
+        try:
+            driver.quit()
+        finally:
+            shutil.rmtree(profile, ignore_errors=True)
     return written
 
 

@@ -20,19 +20,34 @@ def one_error_line(stderr: str) -> str:
 def headless_chromium(width: int, height: int, logging: bool = False):
     """Debian's Chromium under selenium, headless, with a profile folder of its own (the flags
     the README's set-up notes give), its window ``width`` x ``height``; ``logging``: keep the
-    browser console for ``driver.get_log("browser")``. The caller quits it."""
+    browser console for ``driver.get_log("browser")``. The caller quits it; quitting removes
+    the profile folder (about 3 MB each, which every browser test used to leave in the temp folder)."""
     import shutil
     import tempfile
 
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 
+    profile = tempfile.mkdtemp(prefix="chromium-")
     options = webdriver.ChromeOptions()
     options.binary_location = shutil.which("chromium")
     for argument in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                     "--no-first-run", f"--user-data-dir={tempfile.mkdtemp(prefix='chromium-')}",
-                     f"--window-size={width},{height}"):
+                     "--no-first-run", f"--user-data-dir={profile}", f"--window-size={width},{height}"):
         options.add_argument(argument)
     if logging:
         options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    return webdriver.Chrome(service=Service(shutil.which("chromedriver")), options=options)
+    try:
+        driver = webdriver.Chrome(service=Service(shutil.which("chromedriver")), options=options)
+    except BaseException:
+        shutil.rmtree(profile, ignore_errors=True)
+        raise
+    quit_browser = driver.quit
+
+    def quit_and_remove_profile():
+        try:
+            quit_browser()
+        finally:
+            shutil.rmtree(profile, ignore_errors=True)
+
+    driver.quit = quit_and_remove_profile
+    return driver

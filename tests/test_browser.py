@@ -349,3 +349,15 @@ def test_the_overview_header_has_one_column_per_cell(page):
     assert len(header) == 2 + len(steps) and header[1].text.startswith("lecture \u2192 reference")
     first = driver.find_elements("css selector", "table.overview tr")[1].find_elements("css selector", "td")
     assert len(first) == len(header)
+
+
+def test_a_quit_browser_leaves_no_profile_folder_behind():
+    """Each browser had a profile folder of its own in the temp folder and left it there
+    (85 of them, 225 MB, after a few days of test runs): quitting removes it."""
+    driver = headless_chromium(400, 300)
+    try:
+        profile = Path(driver.capabilities["chrome"]["userDataDir"])
+        assert profile.is_dir() and profile.name.startswith("chromium-")
+    finally:
+        driver.quit()
+    assert not profile.exists()

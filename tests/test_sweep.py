@@ -376,10 +376,15 @@ def test_the_flat_patch_is_seen_at_the_incidence_its_view_elevation_gives():
 
 
 @pytest.mark.slow
-def test_the_report_shows_the_atlas_of_a_sweep_in_its_folder(tmp_path):
+def test_the_report_shows_the_atlas_of_a_sweep_in_its_folder(tmp_path, monkeypatch):
     """A sweep written into the report's folder is kept by the report (it is another
     command's output) and shown in its Atlas section, with relative links that exist."""
     import re
+
+    # The second report reads its scene from a cache of this test's own, as `make report` does:
+    # what it is asked here is what it does with the folder, not the scene again.
+    monkeypatch.setenv("PHONGVSPHYS_REPORT_CACHE", "1")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
 
     from phongvsphys import cli
     from phongvsphys.output import NESTED_MARKERS
