@@ -281,10 +281,27 @@ def _render_scene(path: str, folder: Path, name: str, settings: dict, stand_ins:
     return entry
 
 
+def _scene_helper(scenes, settings: dict, stand_ins: dict | None, out_dir: Path, variant: str, jobs: int | None):
+    """A :class:`~phongvsphys.report_jobs.SceneHelper` for ``scenes`` (``(path, name)`` pairs),
+    or ``None`` (every scene computed in this process): one job (``None``: two where the
+    scenes are work enough, :func:`~phongvsphys.report_jobs.worth_a_helper`), one scene, two
+    budgets that would not fit in memory at once, or a helper that cannot be started."""
+    from . import report_jobs
+
+    if jobs is None:
+        jobs = report_jobs.default_jobs() if report_jobs.worth_a_helper(settings, len(scenes)) else 1
+    if jobs < 2 or len(scenes) < 2 or not report_jobs.fits_twice(settings):
+        return None
+    try:
+        return report_jobs.SceneHelper(scenes, settings, stand_ins, out_dir, variant)
+    except (OSError, TypeError, ValueError):  # no temp folder, no process, or a stand-in JSON cannot hold
+        return None
+
+
 def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size: int | None = DEFAULT_SIZE,
                  spp: int | None = DEFAULT_SPP, seed: int = 0, *, width: int | None = None,
                  height: int | None = None, strict: bool = False, stand_ins: dict | None = None,
-                 progress=None) -> dict:
+                 progress=None, jobs: int | None = None) -> dict:
     """Compute the error budget of ``scenes`` and write the report to ``out_dir`` (module docstring).
 
     Parameters: ``scenes``: Mitsuba XML files; ``out_dir``: the report folder; ``size``: film
@@ -294,7 +311,9 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size
     ``strict``: stop at the first failing scene (raising its error) instead of showing it
     on the page; ``stand_ins``: BSDF id -> ``load_dict`` dictionary of the physical stand-in
     of the ``phong`` BSDF of that id, in every scene that has one (the page says so);
-    ``progress``: optional callable receiving one line per scene.
+    ``progress``: optional callable receiving one line per scene; ``jobs``: processes computing
+    scenes at once, 1 or 2 (``None``: two where the scenes are work enough for a second,
+    :func:`phongvsphys.report_jobs.worth_a_helper`; the page is the same, :mod:`phongvsphys.report_jobs`).
     Returns the report's data (what ``report.json`` holds); ``data["failed"]`` lists the
     scenes that failed.
     """
@@ -337,30 +356,39 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size
         data = {"schema": SCHEMA_ID, "facts": facts, "settings": asked,
                 "command": {"argv": argv, "line": shlex.join(argv)},
                 "steps": dict(error_budget.STEPS), "scenes": [], "failed": []}
-        for path in scenes:
-            name = _scene_name(path, taken)
-            try:
-                entry = _render_scene(path, staging / name, name, settings, stand_ins, out_dir)
-            except WriteError:
-                raise
-            except (ValueError, OSError, RuntimeError) as exc:
-                if interrupt_in(exc) is not None:
+        names = [_scene_name(path, taken) for path in scenes]
+        helper = _scene_helper(list(zip(scenes, names)), settings, stand_ins, out_dir, facts["variant"], jobs)
+        try:
+            for index, (path, name) in enumerate(zip(scenes, names)):
+                try:
+                    # A scene the helper process claimed is taken from it; one it failed or did not
+                    # finish is computed here, as every scene is without a helper.
+                    entry = helper.take(index, staging / name) if helper and not helper.claim(index) else None
+                    if entry is None:
+                        entry = _render_scene(path, staging / name, name, settings, stand_ins, out_dir)
+                except WriteError:
                     raise
-                error, shown = _one_line(exc), _printable(path)
-                error = error if shown in error else f"{shown}: {error}"  # say which scene, once
-                if strict:
-                    raise ValueError(error) from None
-                shutil.rmtree(staging / name, ignore_errors=True)  # nothing half-written
-                entry = {"name": name, "path": shown, "status": "failed", "error": error}
-                data["failed"].append(shown)
-                say(f"{shown}: FAILED: {entry['error']}")
-            else:
-                b = entry["budget"]
-                entry["headline"] = headline(b)  # the bar and its sentence, machine readable as on the page
-                say(f"{path}: {b['width']}x{b['height']} px, {b['spp']} spp, "
-                    f"validation {'passed' if b['validation']['passed'] else 'FAILED'}, "
-                    f"{entry['seconds']:.1f} s")
-            data["scenes"].append(entry)
+                except (ValueError, OSError, RuntimeError) as exc:
+                    if interrupt_in(exc) is not None:
+                        raise
+                    error, shown = _one_line(exc), _printable(path)
+                    error = error if shown in error else f"{shown}: {error}"  # say which scene, once
+                    if strict:
+                        raise ValueError(error) from None
+                    shutil.rmtree(staging / name, ignore_errors=True)  # nothing half-written
+                    entry = {"name": name, "path": shown, "status": "failed", "error": error}
+                    data["failed"].append(shown)
+                    say(f"{shown}: FAILED: {entry['error']}")
+                else:
+                    b = entry["budget"]
+                    entry["headline"] = headline(b)  # the bar and its sentence, machine readable as on the page
+                    say(f"{path}: {b['width']}x{b['height']} px, {b['spp']} spp, "
+                        f"validation {'passed' if b['validation']['passed'] else 'FAILED'}, "
+                        f"{entry['seconds']:.1f} s")
+                data["scenes"].append(entry)
+        finally:
+            if helper is not None:
+                helper.close()  # stopped, also by an interrupt or an error: nothing of it is left
         sections = _brdf_sections(out_dir)
         data["brdf"] = {k: v for k, v in sections.items() if k != "notes"}
         data["notes"] = sections["notes"]

@@ -51,6 +51,10 @@ def register(app: typer.Typer) -> None:
                                      "BSDF syntax TYPE:KEY=VALUE,... (e.g. 'red=roughplastic:alpha=0.1'); repeatable."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress, only the last line."),
         variant: Optional[str] = typer.Option(None, help="Mitsuba variant (default: the best available)."),
+        jobs: Optional[int] = typer.Option(None, "--jobs", "-j", min=1, max=2,
+                                           help="Processes computing scenes at once (default: 2 on a machine "
+                                                "with more than one core, for scenes of 256 px and more; the "
+                                                "page is the same)."),
     ):
         """The error budget of each scene, from the lecture's equation to path tracing, on one page.
 
@@ -72,7 +76,7 @@ def register(app: typer.Typer) -> None:
                           f"-> {out}", markup=False)
         with progress(len(paths), "report", quiet=quiet) as step:  # a bar on a terminal, else a line per scene
             data = report_module.build_report(paths, out, size=size, spp=spp, seed=seed, strict=strict,
-                                              stand_ins=stand_ins, progress=step)
+                                              stand_ins=stand_ins, progress=step, jobs=jobs)
         page = os.path.join(str(out), "index.html")
         if data["failed"]:
             console.print(f"wrote {page} in {data['seconds']:.1f} s; {len(data['failed'])} of {len(paths)} "
