@@ -238,11 +238,13 @@ def _check_stand_in_ids(stand_ins: dict | None, scenes) -> None:
 
 
 def _render_scene(path: str, folder: Path, name: str, settings: dict, stand_ins: dict | None = None,
-                  out_dir: Path | None = None) -> dict:
+                  out_dir: Path | None = None, before_computing=None) -> dict:
     """The budget of one scene, its images and chart written into ``folder``: its page entry.
     ``stand_ins`` (BSDF id -> dict) apply to the scene's ``phong`` BSDFs of those ids;
     ``out_dir``: the report folder, named when writing fails (a
-    :class:`~phongvsphys.errors.WriteError`: the whole run's failure, not the scene's)."""
+    :class:`~phongvsphys.errors.WriteError`: the whole run's failure, not the scene's);
+    ``before_computing``: called (no arguments) when the scene is not in the cache, before its
+    budget is computed."""
     from . import error_budget
     from .report_cache import SceneCache, scene_key
     from .scene_io import PHONG_PLUGINS, open_scene
@@ -258,6 +260,8 @@ def _render_scene(path: str, folder: Path, name: str, settings: dict, stand_ins:
         if entry is not None:
             entry.update(path=path, cached=True, seconds=time.perf_counter() - started)
             return entry
+    if before_computing is not None:
+        before_computing()
     result = error_budget.budget(path, **settings)
     try:
         folder.mkdir()
@@ -281,19 +285,22 @@ def _render_scene(path: str, folder: Path, name: str, settings: dict, stand_ins:
     return entry
 
 
-def _scene_helper(scenes, settings: dict, stand_ins: dict | None, out_dir: Path, variant: str, jobs: int | None):
-    """A :class:`~phongvsphys.report_jobs.SceneHelper` for ``scenes`` (``(path, name)`` pairs),
+def _scene_helper(scenes, settings: dict, stand_ins: dict | None, out_dir: Path, variant: str, jobs: int | None,
+                  first: int = 0):
+    """A :class:`~phongvsphys.report_jobs.SceneHelper` for ``scenes`` (``(path, name)`` pairs)
+    from scene ``first`` on (this process has, or is computing, those before and ``first``),
     or ``None`` (every scene computed in this process): one job (``None``: two where the
-    scenes are work enough, :func:`~phongvsphys.report_jobs.worth_a_helper`), one scene, two
-    budgets that would not fit in memory at once, or a helper that cannot be started."""
+    scenes left are work enough, :func:`~phongvsphys.report_jobs.worth_a_helper`), one scene
+    left, two budgets that would not fit in memory at once, or a helper that cannot be started."""
     from . import report_jobs
 
+    left = len(scenes) - first
     if jobs is None:
-        jobs = report_jobs.default_jobs() if report_jobs.worth_a_helper(settings, len(scenes)) else 1
-    if jobs < 2 or len(scenes) < 2 or not report_jobs.fits_twice(settings):
+        jobs = report_jobs.default_jobs() if report_jobs.worth_a_helper(settings, left) else 1
+    if jobs < 2 or left < 2 or not report_jobs.fits_twice(settings):
         return None
     try:
-        return report_jobs.SceneHelper(scenes, settings, stand_ins, out_dir, variant)
+        return report_jobs.SceneHelper(scenes, settings, stand_ins, out_dir, variant, claimed=first + 1)
     except (OSError, TypeError, ValueError):  # no temp folder, no process, or a stand-in JSON cannot hold
         return None
 
@@ -357,7 +364,14 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size
                 "command": {"argv": argv, "line": shlex.join(argv)},
                 "steps": dict(error_budget.STEPS), "scenes": [], "failed": []}
         names = [_scene_name(path, taken) for path in scenes]
-        helper = _scene_helper(list(zip(scenes, names)), settings, stand_ins, out_dir, facts["variant"], jobs)
+        helper, tried = None, False
+
+        def start_helper(index):  # at the first scene to compute: a report read from the cache needs none
+            nonlocal helper, tried
+            if not tried:
+                tried = True
+                helper = _scene_helper(list(zip(scenes, names)), settings, stand_ins, out_dir, facts["variant"],
+                                       jobs, first=index)
         try:
             for index, (path, name) in enumerate(zip(scenes, names)):
                 try:
@@ -365,7 +379,8 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size
                     # finish is computed here, as every scene is without a helper.
                     entry = helper.take(index, staging / name) if helper and not helper.claim(index) else None
                     if entry is None:
-                        entry = _render_scene(path, staging / name, name, settings, stand_ins, out_dir)
+                        entry = _render_scene(path, staging / name, name, settings, stand_ins, out_dir,
+                                              before_computing=lambda: start_helper(index))
                 except WriteError:
                     raise
                 except (ValueError, OSError, RuntimeError) as exc:

@@ -103,10 +103,12 @@ class SceneHelper:
 
     ``scenes``: ``(path, name)`` of every scene, in the report's order; ``settings``,
     ``stand_ins``, ``out_dir``: as :func:`phongvsphys.report._render_scene` takes them;
-    ``variant``: the report's Mitsuba variant. A context manager: leaving it (also by an
-    interrupt or an error) stops the helper and removes the folder."""
+    ``variant``: the report's Mitsuba variant; ``claimed``: the scenes ``0 .. claimed - 1`` are
+    the report's already (it has computed them, or is computing the last). A context manager:
+    leaving it (also by an interrupt or an error) stops the helper and removes the folder."""
 
-    def __init__(self, scenes, settings: dict, stand_ins: dict | None, out_dir: Path, variant: str):
+    def __init__(self, scenes, settings: dict, stand_ins: dict | None, out_dir: Path, variant: str,
+                 claimed: int = 0):
         self.folder = Path(tempfile.mkdtemp(prefix="phongvsphys-report-jobs-"))
         self.scenes = list(scenes)
         job = {"scenes": [{"index": i, "path": p, "name": n} for i, (p, n) in enumerate(self.scenes)],
@@ -114,6 +116,8 @@ class SceneHelper:
                "parent": os.getpid()}
         self.process = None
         try:
+            for index in range(claimed):
+                claim_scene(self.folder, index)
             write_whole(self.folder / "job.json", json.dumps(job))
             with open(self.folder / "helper.log", "wb") as log:  # its tracebacks, never the user's terminal
                 self.process = subprocess.Popen([sys.executable, "-m", "phongvsphys.report_helper", str(self.folder)],

@@ -35,10 +35,12 @@ def _counting_render_scene(monkeypatch, helper_first: bool = False) -> tuple:
     (else, at these tiny sizes, this process may reach it first and the helper computes nothing)."""
     calls, original, helpers = [], report._render_scene, []
     helper_type = report_jobs.SceneHelper
-    monkeypatch.setattr(report_jobs, "SceneHelper", lambda *a: helpers.append(helper_type(*a)) or helpers[-1])
+    monkeypatch.setattr(report_jobs, "SceneHelper",
+                        lambda *a, **k: helpers.append(helper_type(*a, **k)) or helpers[-1])
 
     def counted(*args, **kwargs):
         if helper_first and not calls:
+            kwargs["before_computing"]()  # the report starts its helper here (again: a no-op)
             last = helpers[0].folder / f"claim-{len(helpers[0].scenes) - 1}"
             deadline = time.monotonic() + 120
             while not last.exists():
@@ -86,8 +88,8 @@ def test_a_helper_that_cannot_start_its_work_leaves_every_scene_to_the_report(tm
     phongvsphys.set_variant("llvm_ad_rgb")
     original = report_jobs.SceneHelper
     # A variant the helper cannot set: it exits before claiming a scene.
-    monkeypatch.setattr(report_jobs, "SceneHelper", lambda scenes, settings, stand_ins, out_dir, variant:
-                        original(scenes, settings, stand_ins, out_dir, "no_such_variant"))
+    monkeypatch.setattr(report_jobs, "SceneHelper", lambda scenes, settings, stand_ins, out_dir, variant, **k:
+                        original(scenes, settings, stand_ins, out_dir, "no_such_variant", **k))
     calls, helpers = _counting_render_scene(monkeypatch)
     data = report.build_report(SCENES, tmp_path / "out", jobs=2, **TINY)
     assert calls == SCENES and data["failed"] == [] and helpers[0].process.poll() not in (None, 0)
@@ -95,7 +97,7 @@ def test_a_helper_that_cannot_start_its_work_leaves_every_scene_to_the_report(tm
 
 def test_a_helper_that_dies_mid_scene_gives_the_scene_back(tmp_path):
     helper = report_jobs.SceneHelper([(p, Path(p).stem) for p in SCENES], dict(TINY, seed=0), None, tmp_path,
-                                     "llvm_ad_rgb")
+                                     "llvm_ad_rgb", claimed=1)
     with helper:
         deadline = time.monotonic() + 120
         while not (helper.folder / "claim-1").exists():  # the helper has started the last scene
@@ -111,9 +113,10 @@ def test_a_helper_that_dies_mid_scene_gives_the_scene_back(tmp_path):
 def test_an_interrupted_report_stops_its_helper_and_removes_its_folder(tmp_path, monkeypatch):
     phongvsphys.set_variant("llvm_ad_rgb")
     helpers, original = [], report_jobs.SceneHelper
-    monkeypatch.setattr(report_jobs, "SceneHelper", lambda *a: helpers.append(original(*a)) or helpers[-1])
+    monkeypatch.setattr(report_jobs, "SceneHelper", lambda *a, **k: helpers.append(original(*a, **k)) or helpers[-1])
 
-    def interrupted(*args, **kwargs):
+    def interrupted(*args, before_computing=None, **kwargs):  # the helper started, then Ctrl-C
+        before_computing()
         raise KeyboardInterrupt
     monkeypatch.setattr(report, "_render_scene", interrupted)
     with pytest.raises(KeyboardInterrupt):
@@ -173,3 +176,16 @@ def test_left_to_choose_a_report_starts_a_helper_only_for_work_that_repays_it():
     assert report_jobs.worth_a_helper(default, 2) and not report_jobs.worth_a_helper(default, 1)
     assert not report_jobs.worth_a_helper({"size": 32, "spp": 4, "seed": 0}, 22)  # report --quick
     assert not report_jobs.worth_a_helper({"size": None, "spp": 16, "seed": 0}, 22)  # the scenes' own films
+
+
+def test_a_report_read_from_the_cache_starts_no_helper(tmp_path, monkeypatch):
+    """The helper starts at the first scene that is not in the scene cache: a second report
+    with nothing changed (``make report`` again) reads every scene in one process."""
+    phongvsphys.set_variant("llvm_ad_rgb")
+    monkeypatch.setenv("PHONGVSPHYS_REPORT_CACHE", "1")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    _, helpers = _counting_render_scene(monkeypatch)
+    report.build_report(SCENES, tmp_path / "first", jobs=2, **TINY)
+    assert len(helpers) == 1
+    again = report.build_report(SCENES, tmp_path / "again", jobs=2, **TINY)
+    assert len(helpers) == 1 and all(entry["cached"] for entry in again["scenes"])
