@@ -4,8 +4,8 @@ while the report's own process computes them from the start.
 Why a process and not a thread: a scene's budget alternates between Dr.Jit kernels (which use
 every core) and Python (tracing the hack's combinations, the bootstrap, the page's images) or
 ``flip_evaluator`` (which holds the GIL); one process leaves a core idle in those phases, a
-second one fills them. Measured on 2 cores at the report's default (256 px, 16 spp), two
-scenes took 45.7 s side by side against 65.6 s one after the other (1.43x).
+second one fills part of them. Measured on 2 cores at the report's default (256 px, 16 spp):
+the 22 shipped scenes in 397.5 s with a helper against 437.3 s without (1.10x), the same page.
 
 How they share the work (:class:`SceneHelper`): each scene index is *claimed* once, by an
 exclusive create of ``claim-INDEX`` in a hand-off folder; the report's process claims forward
@@ -33,8 +33,8 @@ import tempfile
 import time
 from pathlib import Path
 
-#: Processes computing scenes by default: the report's own and one helper (more would only add
-#: memory on 2 cores; with a GPU the kernels are short and the Python phases longer still).
+#: Processes computing scenes by default: the report's own and one helper (the hand-off pairs
+#: one process claiming forward with one claiming backward).
 DEFAULT_JOBS = 2
 #: Seconds between two looks at the hand-off folder while the report waits for a helper's scene.
 POLL_S = 0.05
