@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from .catalogue import default_scenes, scene_files  # noqa: F401  (re-exported: the commands use them)
+from . import report_jobs
 from .errors import WriteError, exception_line
 from .report_images import (DELTA_MAP_MAX, EXPOSURE_STOPS, _budget_chart, _display_size, _write_images,
                             magma_gradient)
@@ -285,26 +286,6 @@ def _render_scene(path: str, folder: Path, name: str, settings: dict, stand_ins:
     return entry
 
 
-def _scene_helper(scenes, settings: dict, stand_ins: dict | None, out_dir: Path, variant: str, jobs: int | None,
-                  first: int = 0):
-    """A :class:`~phongvsphys.report_jobs.SceneHelper` for ``scenes`` (``(path, name)`` pairs)
-    from scene ``first`` on (this process has, or is computing, those before and ``first``),
-    or ``None`` (every scene computed in this process): one job (``None``: two where the
-    scenes left are work enough, :func:`~phongvsphys.report_jobs.worth_a_helper`), one scene
-    left, two budgets that would not fit in memory at once, or a helper that cannot be started."""
-    from . import report_jobs
-
-    left = len(scenes) - first
-    if jobs is None:
-        jobs = report_jobs.default_jobs() if report_jobs.worth_a_helper(settings, left) else 1
-    if jobs < 2 or left < 2 or not report_jobs.fits_twice(settings):
-        return None
-    try:
-        return report_jobs.SceneHelper(scenes, settings, stand_ins, out_dir, variant, claimed=first + 1)
-    except (OSError, TypeError, ValueError):  # no temp folder, no process, or a stand-in JSON cannot hold
-        return None
-
-
 def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size: int | None = DEFAULT_SIZE,
                  spp: int | None = DEFAULT_SPP, seed: int = 0, *, width: int | None = None,
                  height: int | None = None, strict: bool = False, stand_ins: dict | None = None,
@@ -364,23 +345,17 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size
                 "command": {"argv": argv, "line": shlex.join(argv)},
                 "steps": dict(error_budget.STEPS), "scenes": [], "failed": []}
         names = [_scene_name(path, taken) for path in scenes]
-        helper, tried = None, False
-
-        def start_helper(index):  # at the first scene to compute: a report read from the cache needs none
-            nonlocal helper, tried
-            if not tried:
-                tried = True
-                helper = _scene_helper(list(zip(scenes, names)), settings, stand_ins, out_dir, facts["variant"],
-                                       jobs, first=index)
-        try:
+        # A helper process, started at the first scene to compute (a report read from the cache needs none).
+        with report_jobs.SceneSharing(list(zip(scenes, names)), settings, stand_ins, out_dir, facts["variant"],
+                                      jobs) as sharing:
             for index, (path, name) in enumerate(zip(scenes, names)):
                 try:
                     # A scene the helper process claimed is taken from it; one it failed or did not
                     # finish is computed here, as every scene is without a helper.
-                    entry = helper.take(index, staging / name) if helper and not helper.claim(index) else None
+                    entry = sharing.take(index, staging / name)
                     if entry is None:
                         entry = _render_scene(path, staging / name, name, settings, stand_ins, out_dir,
-                                              before_computing=lambda: start_helper(index))
+                                              before_computing=lambda: sharing.start(index))
                 except WriteError:
                     raise
                 except (ValueError, OSError, RuntimeError) as exc:
@@ -401,9 +376,6 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size
                         f"validation {'passed' if b['validation']['passed'] else 'FAILED'}, "
                         f"{entry['seconds']:.1f} s")
                 data["scenes"].append(entry)
-        finally:
-            if helper is not None:
-                helper.close()  # stopped, also by an interrupt or an error: nothing of it is left
         sections = _brdf_sections(out_dir)
         data["brdf"] = {k: v for k, v in sections.items() if k != "notes"}
         data["notes"] = sections["notes"]

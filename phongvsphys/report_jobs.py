@@ -162,3 +162,52 @@ class SceneHelper:
                 self.process.kill()
                 self.process.wait()
         shutil.rmtree(self.folder, ignore_errors=True)
+
+
+class SceneSharing:
+    """What a report does with a helper: none until :meth:`start` (the report calls it at its
+    first scene to compute, so a report read from the cache starts none), then a
+    :class:`SceneHelper` for the scenes after that one, where it is worth it.
+
+    ``scenes``, ``settings``, ``stand_ins``, ``out_dir``, ``variant``: as for :class:`SceneHelper`;
+    ``jobs``: 1 or 2 processes (``None``: two where the scenes left are work enough,
+    :func:`worth_a_helper`). No helper either for one scene left, for two budgets that would
+    not fit in memory at once (:func:`fits_twice`), or where one cannot be started. A context
+    manager: leaving it stops the helper."""
+
+    def __init__(self, scenes, settings: dict, stand_ins: dict | None, out_dir: Path, variant: str,
+                 jobs: int | None = None):
+        self.scenes, self.settings, self.stand_ins, self.out_dir = list(scenes), settings, stand_ins, out_dir
+        self.variant, self.jobs = variant, jobs
+        self.helper: SceneHelper | None = None
+        self.started = False
+
+    def __enter__(self) -> "SceneSharing":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.helper is not None:
+            self.helper.close()  # stopped, also by an interrupt or an error: nothing of it is left
+
+    def start(self, first: int) -> None:
+        """Start the helper (once) for the scenes after ``first``, which this process computes."""
+        if self.started:
+            return
+        self.started = True
+        left = len(self.scenes) - first
+        jobs = self.jobs if self.jobs is not None else default_jobs() if worth_a_helper(self.settings, left) else 1
+        if jobs < 2 or left < 2 or not fits_twice(self.settings):
+            return
+        try:
+            self.helper = SceneHelper(self.scenes, self.settings, self.stand_ins, self.out_dir, self.variant,
+                                      claimed=first + 1)
+        except (OSError, TypeError, ValueError):  # no temp folder, no process, or a stand-in JSON cannot hold
+            self.helper = None
+
+    def take(self, index: int, target: Path) -> dict | None:
+        """The helper's entry of scene ``index`` (its images moved to ``target``), or ``None``:
+        the scene is this process's to compute (no helper, claimed here, or the helper failed it)."""
+        if self.helper is None or self.helper.claim(index):
+            return None
+        return self.helper.take(index, target)
+
