@@ -36,8 +36,9 @@ def masks_of(renderer) -> Masks:
 
 
 class Estimator:
-    """The estimates of one budget: its object pixels in blocks, its materials, one random
-    generator for every interval (seeded by the budget's seed, so a budget is reproducible).
+    """The estimates of one budget: its object pixels in blocks, its materials, one set of
+    bootstrap weights for every interval (:class:`~phongvsphys.verdicts.BootstrapWeights`,
+    seeded by the budget's seed, so a budget is reproducible).
 
     ``masks``: the budget's :class:`Masks`; ``seed``: the bootstrap's seed; ``white``: the
     luminance that Lab's reference white stands for, one for every figure of the budget (every
@@ -49,7 +50,7 @@ class Estimator:
         self.white = white
         self.blocks = verdicts.Blocks.of(masks.objects)
         self.materials = {name: self.blocks.within(mask) for name, mask in masks.materials.items()}
-        self.rng = np.random.default_rng(seed)
+        self.weights = verdicts.BootstrapWeights(np.random.default_rng(seed))
 
     def pixels(self, renders) -> tuple:
         """The object pixels ((P, 3) arrays) of each render of a pair."""
@@ -91,7 +92,7 @@ class Estimator:
         return result
 
     def _estimate(self, terms, blocks, threshold):
-        estimate = verdicts.Estimate.from_terms(terms, blocks, self.rng, threshold)
+        estimate = verdicts.Estimate.from_terms(terms, blocks, self.weights, threshold)
         return None if estimate is None else estimate.as_dict()
 
 

@@ -235,7 +235,7 @@ def _shapley(renderers, estimator: Estimator, masks: Masks) -> dict:
             terms = verdicts.estimator_terms((a, b), tuple(np.broadcast_to(t, a.shape) for t in target), squared)
             parts.append(verdicts.BlockStatistics.of(terms, estimator.blocks))
         stats = verdicts.BlockStatistics.concatenate(parts)
-        deviations = verdicts.replicate_deviations(stats, estimator.blocks, estimator.rng)
+        deviations = verdicts.replicate_deviations(stats, estimator.blocks, estimator.weights)
         distance = dict(zip(coalitions, stats.mean.tolist()))
         out[mode] = shares_with_intervals(players, distance, deviations, verdicts.CONFIDENCE)
     return out

@@ -210,10 +210,16 @@ def ciede2000_lab(lab_1, lab_2) -> np.ndarray:
 
 
 def _to_drjit(array, channels: int):
-    from drjit.llvm import Float
+    """The channels of ``array`` (..., channels) as Dr.Jit arrays: one transfer of the whole
+    array and a gather per channel in the kernel that uses them (a NumPy copy of each channel
+    cost more than the kernel)."""
+    import drjit as dr
+    from drjit.llvm import Float, UInt32
 
-    flat = np.asarray(array, dtype=np.float32).reshape(-1, channels)
-    return [Float(np.ascontiguousarray(flat[:, i])) for i in range(channels)]
+    flat = np.ascontiguousarray(array, dtype=np.float32).reshape(-1)
+    values = Float(flat)
+    first = dr.arange(UInt32, flat.size // channels) * channels
+    return [dr.gather(Float, values, first + i) for i in range(channels)]
 
 
 def ciede2000_fast(first, second, white_luminance: float | None = None) -> np.ndarray:
@@ -230,6 +236,25 @@ def ciede2000_fast(first, second, white_luminance: float | None = None) -> np.nd
     if white_luminance is not None:
         one, two = _lab_of(x, *one, white_luminance), _lab_of(x, *two, white_luminance)
     return np.asarray(_ciede2000_of(x, *one, *two), dtype=np.float64).reshape(shape)
+
+
+def ciede2000_of_pairs(images, pairs, white_luminance: float) -> list:
+    """Per-pixel CIEDE2000 of colour pairs made from ``images`` in one Dr.Jit kernel.
+
+    ``images``: arrays (..., 3) of one shape; ``pairs(*channels)``: from each image's channels
+    (lists of three Dr.Jit arrays) the colours to compare, a list of ``(low, high)`` channel
+    lists; ``white_luminance``: Lab's white (as :func:`ciede2000_fast`). Returns one float64
+    array (...) per pair, in float32 precision."""
+    import drjit as dr
+
+    shape = np.shape(images[0])[:-1]
+    if int(np.prod(shape)) == 0:
+        return [np.zeros(shape) for _ in pairs(*([[0.0] * 3] * len(images)))]
+    x = _DrJit()
+    out = [_ciede2000_of(x, *_lab_of(x, *low, white_luminance), *_lab_of(x, *high, white_luminance))
+           for low, high in pairs(*(_to_drjit(image, 3) for image in images))]
+    dr.eval(*out)
+    return [np.asarray(d, dtype=np.float64).reshape(shape) for d in out]
 
 
 class LabCache:

@@ -62,12 +62,16 @@ MIN_BLOCKS = 8
 @dataclass(frozen=True)
 class Blocks:
     """The pixels of a mask and the block each lies in: ``mask`` ((H, W) bool), ``index``
-    (block of each pixel of the mask, in row-major order of the mask's pixels, 0..count-1)
-    and ``count`` (blocks holding at least one pixel of the mask)."""
+    (block of each pixel of the mask, in row-major order of the mask's pixels, 0..count-1),
+    ``count`` (blocks holding at least one pixel of the mask), ``cells`` (each block's cell of
+    the image's block grid, row-major) and ``grid`` (the grid's cells): every mask of one image
+    lies on one grid, so that a cell's bootstrap weight is the same in each of its estimates."""
 
     mask: np.ndarray
     index: np.ndarray
     count: int
+    cells: np.ndarray
+    grid: int
 
     @classmethod
     def of(cls, mask, size: int = BLOCK) -> "Blocks":
@@ -76,8 +80,9 @@ class Blocks:
         rows, cols = np.nonzero(mask)
         per_row = -(-mask.shape[1] // size)
         raw = (rows // size) * per_row + cols // size
-        _, index = np.unique(raw, return_inverse=True)
-        return cls(mask, index.astype(np.int64), int(index.max()) + 1 if index.size else 0)
+        cells, index = np.unique(raw, return_inverse=True)
+        return cls(mask, index.astype(np.int64), int(cells.size), cells.astype(np.int64),
+                   -(-mask.shape[0] // size) * per_row)
 
     def pixels(self, image) -> np.ndarray:
         """The mask's pixels of ``image`` ((H, W, C) or (H, W)), in the order of ``index``."""
@@ -86,9 +91,9 @@ class Blocks:
     def within(self, submask) -> "Blocks":
         """The blocks of the pixels of ``submask`` that lie in this mask (same block grid)."""
         keep = np.asarray(submask, dtype=bool)[self.mask]
-        _, index = np.unique(self.index[keep], return_inverse=True)
-        return Blocks(self.mask & np.asarray(submask, dtype=bool), index.astype(np.int64),
-                      int(index.max()) + 1 if index.size else 0)
+        kept, index = np.unique(self.index[keep], return_inverse=True)
+        return Blocks(self.mask & np.asarray(submask, dtype=bool), index.astype(np.int64), int(kept.size),
+                      self.cells[kept], self.grid)
 
     def sums(self, values) -> np.ndarray:
         """Per-block sums of ``values`` (..., P) -> (..., count)."""
@@ -117,46 +122,89 @@ class Terms:
         return Terms(self.value[..., keep], self.linear[..., keep], self.noise[..., keep])
 
 
+class SquaredDistance:
+    """A squared distance ``q(x, y)`` between colours, and the estimator's per-pixel terms of it.
+
+    ``distance``: the function ``q`` itself, arrays (..., P, 3) -> (..., P). Subclasses that
+    can compute the four distances of :meth:`terms` in one pass override it.
+    """
+
+    def __init__(self, distance):
+        self.distance = distance
+
+    def __call__(self, x, y) -> np.ndarray:
+        return self.distance(x, y)
+
+    def terms(self, a1, a2, b1, b2) -> Terms:
+        """The :class:`Terms` of two pairs of renders (float32 arrays (..., P, 3)): the distance
+        at the pair's difference, at the noise ``e``, and at ``difference +- e``, each taken
+        about the four renders' middle (module docstring)."""
+        middle = 0.25 * (a1 + a2 + b1 + b2)
+        difference = 0.5 * ((b1 - a1) + (b2 - a2))
+        e = 0.5 * ((b1 - a1) - (b2 - a2))
+
+        def at(delta):  # the squared distance of two colours ``delta`` apart around the pair's middle
+            return self(middle - 0.5 * delta, middle + 0.5 * delta)
+        noise = at(e)
+        linear = 0.5 * (at(difference + e) - at(difference - e))
+        return Terms(at(difference) - noise, linear, noise)
+
+
 def estimator_terms(first, second, squared) -> Terms:
     """The terms of the estimator of the mean of ``squared`` between two expected images.
 
     ``first``, ``second``: pairs of renders (arrays (..., P, 3) of the same pixels) of the two
     images, each pair from two independent seeds (the renders of one seed of both images may
-    share random numbers); ``squared(x, y)``: the squared distance of each pixel of ``x`` and
-    ``y`` (arrays (..., P, 3) -> (..., P)).
+    share random numbers); ``squared``: a :class:`SquaredDistance`, or a function ``q(x, y)``,
+    the squared distance of each pixel of ``x`` and ``y`` (arrays (..., P, 3) -> (..., P)).
     """
     a1, a2 = (np.asarray(x, dtype=np.float32) for x in first)
     b1, b2 = (np.asarray(x, dtype=np.float32) for x in second)
-    middle = 0.25 * (a1 + a2 + b1 + b2)
-    difference = 0.5 * ((b1 - a1) + (b2 - a2))
-    e = 0.5 * ((b1 - a1) - (b2 - a2))
-
-    def at(delta):  # the squared distance of two colours ``delta`` apart around the pair's middle
-        return squared(middle - 0.5 * delta, middle + 0.5 * delta)
-    noise = at(e)
-    linear = 0.5 * (at(difference + e) - at(difference - e))
-    return Terms(at(difference) - noise, linear, noise)
+    squared = squared if isinstance(squared, SquaredDistance) else SquaredDistance(squared)
+    return squared.terms(a1, a2, b1, b2)
 
 
-def squared_ciede2000(white: float):
-    """``squared(x, y)`` for :func:`estimator_terms`: CIEDE2000 squared (Sharma, Wu & Dalal
-    2005) of linear-sRGB colours divided by the luminance ``white`` (see
-    :func:`phongvsphys.metrics.reference_white`)."""
-    from .metrics import ciede2000_fast
+class SquaredCIEDE2000(SquaredDistance):
+    """CIEDE2000 squared (Sharma, Wu & Dalal 2005) of linear-sRGB colours divided by the
+    luminance ``white`` (see :func:`phongvsphys.metrics.reference_white`), in Dr.Jit float32
+    (rounding, far below the noise). Its :meth:`terms` are one kernel from the four renders to
+    the four distances, which each image's terms took four conversions and kernels to do."""
 
-    def squared(x, y):  # one Dr.Jit kernel from RGB to Delta E00 (float32: rounding, far below the noise)
-        return np.square(ciede2000_fast(x, y, white))
-    return squared
+    def __init__(self, white: float):
+        from .metrics import ciede2000_fast
+
+        self.white = white
+        super().__init__(lambda x, y: np.square(ciede2000_fast(x, y, white)))
+
+    def terms(self, a1, a2, b1, b2) -> Terms:
+        from .metrics import ciede2000_of_pairs
+
+        def pairs(a1, a2, b1, b2):  # Dr.Jit colours in, the four (low, high) pairs of the docstring out
+            middle = [0.25 * (p + q + r + t) for p, q, r, t in zip(a1, a2, b1, b2)]
+            difference = [0.5 * ((r - p) + (t - q)) for p, q, r, t in zip(a1, a2, b1, b2)]
+            e = [0.5 * ((r - p) - (t - q)) for p, q, r, t in zip(a1, a2, b1, b2)]
+            deltas = (e, [d + n for d, n in zip(difference, e)], [d - n for d, n in zip(difference, e)], difference)
+            return [([m - 0.5 * d for m, d in zip(middle, delta)], [m + 0.5 * d for m, d in zip(middle, delta)])
+                    for delta in deltas]
+        noise, plus, minus, at_difference = (np.square(d) for d in
+                                             ciede2000_of_pairs((a1, a2, b1, b2), pairs, self.white))
+        return Terms(at_difference - noise, 0.5 * (plus - minus), noise)
 
 
-def squared_relative(luminance):
-    """``squared(x, y)`` for :func:`estimator_terms`: the squared RGB difference, channel
+def squared_ciede2000(white: float) -> SquaredCIEDE2000:
+    """``squared`` for :func:`estimator_terms`: CIEDE2000 squared of linear-sRGB colours over the
+    luminance ``white`` (:class:`SquaredCIEDE2000`)."""
+    return SquaredCIEDE2000(white)
+
+
+def squared_relative(luminance) -> SquaredDistance:
+    """``squared`` for :func:`estimator_terms`: the squared RGB difference, channel
     mean, over the squared luminance ``luminance`` (P,) of the reference pixels."""
     scale = 1.0 / np.maximum(np.asarray(luminance, dtype=np.float64), 1e-30) ** 2
 
     def squared(x, y):
         return np.mean(np.square(np.asarray(y, dtype=np.float64) - x), axis=-1) * scale
-    return squared
+    return SquaredDistance(squared)
 
 
 @dataclass(frozen=True)
@@ -188,30 +236,65 @@ class BlockStatistics:
                                                                             "noise")), pixels=parts[0].pixels)
 
 
-def replicate_deviations(terms, blocks: Blocks, rng, replicates: int = REPLICATES) -> np.ndarray:
+class BootstrapWeights:
+    """The dependent wild bootstrap's weights of one budget: per replicate, a Rademacher weight
+    ``xi`` (Liu 1988) and a Gaussian one ``zeta`` for every cell of the image's block grid.
+
+    They are drawn once, at the first estimate, and every estimate of the budget reads the
+    weights of its own blocks' cells (:attr:`Blocks.cells`). Each interval is therefore the
+    same bootstrap as with weights of its own, while the replicates of all of a budget's
+    estimates are one joint bootstrap, which keeps their correlations. Drawing the weights once
+    for each of a 256 px budget's ~170 estimates took a tenth of its time.
+
+    ``rng``: a :class:`numpy.random.Generator`; ``replicates``: how many replicates.
+    """
+
+    def __init__(self, rng, replicates: int = REPLICATES):
+        self.rng = rng
+        self.replicates = replicates
+        self._grid = None
+        self._xi = self._zeta = None
+
+    def of_grid(self, grid: int) -> tuple:
+        """``(xi, zeta)``, each (replicates, grid) float32, for a block grid of ``grid`` cells."""
+        if self._grid is None:
+            # float32: half the time of float64; the replicates' own noise is far above its rounding.
+            self._xi = self.rng.integers(0, 2, size=(self.replicates, grid), dtype=np.int8).astype(np.float32) * 2 - 1
+            self._zeta = self.rng.standard_normal((self.replicates, grid), dtype=np.float32)
+            self._grid = grid
+        elif grid != self._grid:
+            raise ValueError(f"bootstrap weights drawn for a grid of {self._grid} blocks, asked for {grid}")
+        return self._xi, self._zeta
+
+
+def replicate_deviations(terms, blocks: Blocks, weights, replicates: int = REPLICATES) -> np.ndarray:
     """Bootstrap replicates (R, ...) of the noise of the mean of ``terms.value`` over the
     blocks (see the module docstring). One draw of the weights serves every leading index of
     ``terms``, so that functions of several means (the Shapley shares) keep their correlations.
-    ``terms``: :class:`Terms`, or their :class:`BlockStatistics`; ``rng``: a
-    :class:`numpy.random.Generator`.
+    ``terms``: :class:`Terms`, or their :class:`BlockStatistics`; ``weights``: the budget's
+    :class:`BootstrapWeights`, or a :class:`numpy.random.Generator` to draw weights of this
+    estimate's own; ``replicates``: how many, where ``weights`` is a generator.
     """
+    if not isinstance(weights, BootstrapWeights):
+        weights = BootstrapWeights(weights, replicates)
     stats = terms if isinstance(terms, BlockStatistics) else BlockStatistics.of(terms, blocks)
     shape = stats.mean.shape
     if stats.pixels == 0 or blocks.count == 0:
-        return np.zeros((replicates,) + shape)
+        return np.zeros((weights.replicates,) + shape)
     linear, pixel_linear = stats.linear, stats.pixel_linear
     # How much larger a block's noise is than its pixels' (the filter correlates neighbours).
     rho = np.where(pixel_linear > 0, np.sum(linear ** 2, axis=-1) / np.where(pixel_linear > 0, pixel_linear, 1.0),
                    1.0)
     quadratic = np.sqrt(np.maximum(rho, 1.0)[..., None] * stats.noise)
-    # Rademacher weights (Liu 1988) and Gaussian ones, drawn in float32 (half the time of float64;
-    # the replicates' own noise is far above its rounding).
-    xi = rng.integers(0, 2, size=(replicates, blocks.count), dtype=np.int8).astype(np.float32) * 2.0 - 1.0
-    zeta = rng.standard_normal((replicates, blocks.count), dtype=np.float32)
-    flat_l = linear.reshape(-1, blocks.count)
-    flat_q = quadratic.reshape(-1, blocks.count)
+    xi, zeta = weights.of_grid(blocks.grid)
+    # Each block's sums at its cell of the grid (zero elsewhere), so that one product with the
+    # grid's weights perturbs every block by its own cell's weights.
+    flat_l = np.zeros((linear.size // blocks.count, blocks.grid), np.float32)
+    flat_q = np.zeros_like(flat_l)
+    flat_l[:, blocks.cells] = linear.reshape(-1, blocks.count)
+    flat_q[:, blocks.cells] = quadratic.reshape(-1, blocks.count)
     out = (xi @ flat_l.T + zeta @ flat_q.T) / stats.pixels
-    return out.reshape((replicates,) + shape)
+    return out.reshape((weights.replicates,) + shape)
 
 
 @dataclass(frozen=True)
@@ -234,15 +317,16 @@ class Estimate:
     pixels: int
 
     @classmethod
-    def from_terms(cls, terms: Terms, blocks: Blocks, rng, threshold: float | None = None,
+    def from_terms(cls, terms: Terms, blocks: Blocks, weights, threshold: float | None = None,
                    deviations: np.ndarray | None = None) -> "Estimate | None":
         """The estimate of the 1-D ``terms`` over ``blocks`` (``None`` for no pixels);
-        ``deviations``: replicates already drawn (else drawn here)."""
+        ``weights``: the bootstrap's (:func:`replicate_deviations`); ``threshold``: of
+        :attr:`perceptible`; ``deviations``: replicates already drawn (else drawn here)."""
         pixels = terms.value.shape[-1]
         if pixels == 0:
             return None
         mean_square = float(np.mean(terms.value, dtype=np.float64))
-        deviations = replicate_deviations(terms, blocks, rng) if deviations is None else deviations
+        deviations = replicate_deviations(terms, blocks, weights) if deviations is None else deviations
         tail = 50.0 * (1.0 - CONFIDENCE)
         low, high = (mean_square + np.percentile(deviations, [tail, 100.0 - tail])).tolist()
         value = math.sqrt(max(mean_square, 0.0))
