@@ -16,8 +16,9 @@
 Ratios: ``numpy / evaluator`` (goal >= 100) and ``evaluator / streaming`` (goal <= 1.5); the
 evaluator's time has a goal of its own (15 ms for 1 M points x 8 lights), and its kernel's
 operation count (per point, and per point and light) is reported beside it.
-Peak memory: Dr.Jit's allocator watermark, NumPy's traced peak (``tracemalloc``), and the
-process's peak resident set (``getrusage``).
+Peak memory: Dr.Jit's allocator watermark, NumPy's traced peak (``tracemalloc``, in a Python
+process of its own: :func:`traced_numpy_peak_mib`), and the process's peak resident set
+(``getrusage``).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from __future__ import annotations
 import platform
 import resource
 import statistics
+import subprocess
 import sys
 import time
 import tracemalloc
@@ -119,6 +121,41 @@ def _timed(function, repeats):
     return times, stats
 
 
+def traced_numpy_peak_mib(pixels: int, lights: int, seed: int) -> float:
+    """The peak of NumPy's traced allocations (MiB, ``tracemalloc``) in one run of
+    :func:`numpy_lecture` on ``make_inputs(pixels, lights, seed)``, measured in a fresh Python
+    process.
+
+    Why not here: Dr.Jit releases the NumPy arrays it maps (every ``mi.Float(numpy_array)`` on
+    the LLVM backend) from a thread of its own, which enters Python with ``PyGILState_Ensure``.
+    In CPython 3.11, a thread state allocated while ``tracemalloc`` traces, whose thread gets
+    the GIL only after tracing stopped, crashes the process in ``traceback_new`` (a
+    segmentation fault, seen in the test suite right after this benchmark; core dump:
+    drjit's cleanup thread, ``PyGILState_Ensure`` -> ``alloc_threadstate`` ->
+    ``tracemalloc_raw_calloc``). A fresh process has mapped no array, so that thread has
+    nothing to release while tracing is on.
+    """
+    code = ("import sys; from phongvsphys.bench import _traced_numpy_peak_here; "
+            "print(_traced_numpy_peak_here(*map(int, sys.argv[1:])))")
+    done = subprocess.run([sys.executable, "-c", code, str(pixels), str(lights), str(seed)],
+                          capture_output=True, text=True)
+    if done.returncode != 0:
+        last = (done.stderr.strip().splitlines() or ["no message"])[-1]
+        raise UserError(f"the NumPy baseline's memory could not be measured (exit {done.returncode}): {last}")
+    return float(done.stdout.split()[-1])
+
+
+def _traced_numpy_peak_here(pixels: int, lights: int, seed: int) -> float:
+    """:func:`traced_numpy_peak_mib` in this process (which must have mapped no NumPy array into Dr.Jit)."""
+    position, normal, eye, material, light_list = make_inputs(pixels, lights, seed)
+    tracemalloc.start()
+    try:
+        numpy_lecture(position, normal, eye, material, light_list)
+        return tracemalloc.get_traced_memory()[1] / MIB
+    finally:
+        tracemalloc.stop()
+
+
 def run_benchmark(pixels: int = 1_000_000, lights: int = 8, repeats: int = 5, numpy_repeats: int = 2,
                   variant: str | None = None, seed: int = 0) -> dict:
     """Run the three measurements and return a JSON-ready dict of figures.
@@ -192,15 +229,13 @@ def run_benchmark(pixels: int = 1_000_000, lights: int = 8, repeats: int = 5, nu
         dr.set_flag(dr.JitFlag.KernelHistory, False)
     rss_after_drjit = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
-    # 2. NumPy, with its peak traced allocation.
+    # 2. NumPy: its times here, its peak traced allocation in a process of its own.
     numpy_times = []
-    tracemalloc.start()
     for _ in range(numpy_repeats):
         start = time.perf_counter()
         numpy_result = numpy_lecture(position_np, normal_np, eye, material, light_list)
         numpy_times.append(time.perf_counter() - start)
-    numpy_peak = tracemalloc.get_traced_memory()[1] / MIB
-    tracemalloc.stop()
+    numpy_peak = traced_numpy_peak_mib(pixels, lights, seed)
     numpy_figures = {"median_s": statistics.median(numpy_times), "min_s": min(numpy_times),
                      "peak_traced_memory_mib": numpy_peak}
 

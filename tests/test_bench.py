@@ -135,3 +135,20 @@ def test_fit_timing_runs_every_fit_from_an_empty_cache(tmp_path, monkeypatch):
 def test_bench_rejects_bad_sizes(name):
     with pytest.raises(UserError, match=name):
         run_benchmark(**{name: 0})
+
+
+def test_numpy_memory_is_traced_in_a_process_of_its_own(monkeypatch):
+    """tracemalloc in the benchmark's process crashed it (CPython 3.11: drjit's thread that
+    releases mapped NumPy arrays allocated its thread state while tracing was on, and got the
+    GIL after tracing stopped): the benchmark must never trace here, and the peak it reports
+    is the NumPy baseline's, measured elsewhere on the same inputs."""
+    from phongvsphys import bench
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("tracemalloc started in the benchmark's own process")
+    monkeypatch.setattr(bench.tracemalloc, "start", refuse)
+    figures = run_benchmark(pixels=20000, lights=2, repeats=1, numpy_repeats=1)
+    # The baseline's float32 (N, 3) temporaries: several arrays of 20000 x 12 bytes at a time.
+    peak = figures["numpy"]["peak_traced_memory_mib"]
+    assert 2 * 20000 * 12 / bench.MIB < peak < 200 * 20000 * 12 / bench.MIB, peak
+    assert bench.traced_numpy_peak_mib(40000, 2, 0) > 1.5 * peak  # it grows with the inputs
