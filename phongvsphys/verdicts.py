@@ -171,13 +171,13 @@ class SquaredCIEDE2000(SquaredDistance):
     the four distances, which each image's terms took four conversions and kernels to do."""
 
     def __init__(self, white: float):
-        from .metrics import ciede2000_fast
+        from .colour_difference import ciede2000_fast
 
         self.white = white
         super().__init__(lambda x, y: np.square(ciede2000_fast(x, y, white)))
 
     def terms(self, a1, a2, b1, b2) -> Terms:
-        from .metrics import ciede2000_of_pairs
+        from .colour_difference import ciede2000_of_pairs
 
         def pairs(a1, a2, b1, b2):  # Dr.Jit colours in, the four (low, high) pairs of the docstring out
             middle = [0.25 * (p + q + r + t) for p, q, r, t in zip(a1, a2, b1, b2)]
