@@ -208,3 +208,48 @@ def test_every_phong_material_with_ks_gets_a_fresnel_reference_and_every_materia
         assert all(shares["low"][f] <= shares["high"][f] for f in shares["shares"])
     for record in as_dict["chain"]:
         assert {"estimate", "low", "high", "resolved", "perceptible"} <= set(record)
+
+
+# ---- the bootstrap's weights, drawn once per budget -----------------------------------------
+
+def test_shared_bootstrap_weights_keep_each_intervals_spread_and_tie_estimates_by_their_blocks():
+    """One draw of weights over the block grid serves every estimate of a budget. Each
+    estimate's replicates keep the dependent wild bootstrap's spread (variance
+    ``(sum_b L_b^2 + sum_b rho N2_b) / P^2``, here rho = 1); two estimates on the same blocks
+    move together, on disjoint blocks independently, and a block's weight is that of its cell
+    of the image's grid in every subset of the pixels; a grid of another size is refused."""
+    rng = np.random.default_rng(4)
+    mask = np.zeros((64, 64), bool)
+    mask[4:60, 4:60] = True
+    blocks = verdicts.Blocks.of(mask)
+    left = blocks.within(np.broadcast_to(np.arange(64)[None, :] < 32, (64, 64)))
+    right = blocks.within(np.broadcast_to(np.arange(64)[None, :] >= 32, (64, 64)))
+    assert left.grid == right.grid == blocks.grid == 64 and not set(left.cells) & set(right.cells)
+    weights = verdicts.BootstrapWeights(np.random.default_rng(5), replicates=4000)
+
+    def terms_on(b):
+        pixels = int(b.mask.sum())
+        # One value per pixel, so that each block's L sum is a sum of independent pixels (rho = 1).
+        linear = rng.normal(0.0, 1.0, pixels)
+        return verdicts.Terms(np.zeros(pixels), linear, np.zeros(pixels))
+
+    whole = terms_on(blocks)
+    d = verdicts.replicate_deviations(whole, blocks, weights)
+    stats = verdicts.BlockStatistics.of(whole, blocks)
+    expected = math.sqrt(float(np.sum(stats.linear ** 2))) / stats.pixels
+    assert d.std() == pytest.approx(expected, rel=0.05)
+    again = verdicts.replicate_deviations(whole, blocks, weights)
+    np.testing.assert_array_equal(d, again)  # the same blocks, the same weights
+    a = verdicts.replicate_deviations(terms_on(left), left, weights)
+    b = verdicts.replicate_deviations(terms_on(right), right, weights)
+    assert abs(np.corrcoef(a, b)[0, 1]) < 0.1  # no cell in common: independent replicates
+    # One pixel's L alone (row 40, column 50: cell 5 * 8 + 6 of the 8 x 8 grid of 8 px blocks)
+    # moves the replicates by that cell's Rademacher weight, in the right half and in the whole.
+    for subset in (right, blocks):
+        single = np.zeros(int(subset.mask.sum()))
+        single[np.flatnonzero((np.argwhere(subset.mask) == (40, 50)).all(axis=1))[0]] = 3.0
+        moved = verdicts.replicate_deviations(verdicts.Terms(single * 0, single, single * 0), subset, weights)
+        np.testing.assert_allclose(moved * subset.mask.sum() / 3.0, weights.of_grid(64)[0][:, 5 * 8 + 6], rtol=1e-5)
+    smaller = verdicts.Blocks.of(np.ones((32, 32), bool))
+    with pytest.raises(ValueError, match="grid"):
+        verdicts.replicate_deviations(terms_on(smaller), smaller, weights)
