@@ -168,7 +168,7 @@ def ciede2000_of_pairs(images, pairs, white_luminance: float) -> list:
     import drjit as dr
 
     shape = np.shape(images[0])[:-1]
-    if int(np.prod(shape)) == 0:
+    if int(np.prod(shape)) == 0:  # no pixels: as many empty maps as ``pairs`` makes (asked of plain zeros)
         return [np.zeros(shape) for _ in pairs(*([[0.0] * 3] * len(images)))]
     x = _DrJit()
     out = [_ciede2000_of(x, *_lab_of(x, *low, white_luminance), *_lab_of(x, *high, white_luminance))
