@@ -136,18 +136,22 @@ class SquaredDistance:
         return self.distance(x, y)
 
     def terms(self, a1, a2, b1, b2) -> Terms:
-        """The :class:`Terms` of two pairs of renders (float32 arrays (..., P, 3)): the distance
-        at the pair's difference, at the noise ``e``, and at ``difference +- e``, each taken
-        about the four renders' middle (module docstring)."""
-        middle = 0.25 * (a1 + a2 + b1 + b2)
-        difference = 0.5 * ((b1 - a1) + (b2 - a2))
-        e = 0.5 * ((b1 - a1) - (b2 - a2))
+        """The :class:`Terms` of two pairs of renders (float32 arrays (..., P, 3)), from the
+        distance at each of :func:`estimator_pairs`."""
+        noise, plus, minus, at_difference = (self(low, high) for low, high in estimator_pairs(a1, a2, b1, b2))
+        return Terms(at_difference - noise, 0.5 * (plus - minus), noise)
 
-        def at(delta):  # the squared distance of two colours ``delta`` apart around the pair's middle
-            return self(middle - 0.5 * delta, middle + 0.5 * delta)
-        noise = at(e)
-        linear = 0.5 * (at(difference + e) - at(difference - e))
-        return Terms(at(difference) - noise, linear, noise)
+
+def estimator_pairs(a1, a2, b1, b2) -> list:
+    """The four pairs of colours whose distances make the estimator's terms (module
+    docstring): two colours ``delta`` apart about the four renders' middle, for ``delta`` the
+    noise ``e``, ``difference + e``, ``difference - e`` and the pair's ``difference``, as
+    ``(low, high)``. ``a1, a2``, ``b1, b2``: the renders of the two images (any values with
+    ``+``, ``-`` and ``*``: colour arrays, or one channel)."""
+    middle = 0.25 * (a1 + a2 + b1 + b2)
+    difference = 0.5 * ((b1 - a1) + (b2 - a2))
+    e = 0.5 * ((b1 - a1) - (b2 - a2))
+    return [(middle - 0.5 * delta, middle + 0.5 * delta) for delta in (e, difference + e, difference - e, difference)]
 
 
 def estimator_terms(first, second, squared) -> Terms:
@@ -179,13 +183,9 @@ class SquaredCIEDE2000(SquaredDistance):
     def terms(self, a1, a2, b1, b2) -> Terms:
         from .colour_difference import ciede2000_of_pairs
 
-        def pairs(a1, a2, b1, b2):  # Dr.Jit colours in, the four (low, high) pairs of the docstring out
-            middle = [0.25 * (p + q + r + t) for p, q, r, t in zip(a1, a2, b1, b2)]
-            difference = [0.5 * ((r - p) + (t - q)) for p, q, r, t in zip(a1, a2, b1, b2)]
-            e = [0.5 * ((r - p) - (t - q)) for p, q, r, t in zip(a1, a2, b1, b2)]
-            deltas = (e, [d + n for d, n in zip(difference, e)], [d - n for d, n in zip(difference, e)], difference)
-            return [([m - 0.5 * d for m, d in zip(middle, delta)], [m + 0.5 * d for m, d in zip(middle, delta)])
-                    for delta in deltas]
+        def pairs(a1, a2, b1, b2):  # Dr.Jit channels in: estimator_pairs per channel, regrouped by pair
+            per_channel = [estimator_pairs(*channel) for channel in zip(a1, a2, b1, b2)]
+            return [([c[k][0] for c in per_channel], [c[k][1] for c in per_channel]) for k in range(4)]
         noise, plus, minus, at_difference = (np.square(d) for d in
                                              ciede2000_of_pairs((a1, a2, b1, b2), pairs, self.white))
         return Terms(at_difference - noise, 0.5 * (plus - minus), noise)
