@@ -24,15 +24,58 @@ from .microfacet import phong_exponent_from_alpha  # noqa: E402
 LOG_DECADES = 4
 
 
+#: Resolution of every PNG (SVG is resolution-free).
+PNG_DPI = 150
+
+
 def save_figure(fig, stem) -> list[Path]:
-    """Write ``fig`` as ``stem.png`` (150 dpi) and ``stem.svg``; close it; return both paths."""
+    """Write ``fig`` as ``stem.png`` (:data:`PNG_DPI`) and ``stem.svg``, both cropped to the
+    figure's tight bounding box padded by :rc:`savefig.pad_inches`; close it; return both paths.
+
+    Why not ``savefig(bbox_inches="tight")`` once per format: each such call lays out all the
+    figure's text three times (a layout pass, the bounding box, the drawing), and text layout
+    is most of what a figure costs (about 1.4 s for a four-panel lobe figure on 2 cores, more
+    than the fit it shows). Here the figure is drawn once on the Agg canvas, the PNG is that
+    drawing cropped to the bounding box measured on it, and the SVG is drawn once with the
+    layout that drawing found (the layout engine is switched off so that it is not redone).
+    """
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
-    fig.savefig(paths[0], dpi=150, bbox_inches="tight")
-    fig.savefig(paths[1], bbox_inches="tight")
+    fig.set_dpi(PNG_DPI)
+    fig.canvas.draw()
+    tight = fig.get_tightbbox(fig.canvas.get_renderer())
+    box = tight.padded(plt.rcParams["savefig.pad_inches"])
+    fig.set_layout_engine(None)  # the positions stay where the drawing's layout put them
+    if not _write_cropped_png(fig, tight, box, paths[0]):
+        fig.savefig(paths[0], dpi=PNG_DPI, bbox_inches=box)
+    fig.savefig(paths[1], bbox_inches=box)
     plt.close(fig)
     return paths
+
+
+def _write_cropped_png(fig, tight, box, path) -> bool:
+    """Write the part of ``fig``'s Agg drawing inside ``box`` (inches; the padding beyond the
+    canvas in the figure's face colour) as a PNG at ``path``; ``False`` (nothing written) when
+    the ``tight`` bounding box of the artists leaves the canvas, whose drawing then lacks them."""
+    from PIL import Image
+
+    canvas = np.asarray(fig.canvas.buffer_rgba())
+    height, width = canvas.shape[:2]
+    dpi = fig.dpi
+    x0, x1 = int(round(box.x0 * dpi)), int(round(box.x1 * dpi))
+    top, bottom = height - int(round(box.y1 * dpi)), height - int(round(box.y0 * dpi))
+    inside = (tight.x0 * dpi >= -1 and tight.y0 * dpi >= -1 and tight.x1 * dpi <= width + 1
+              and tight.y1 * dpi <= height + 1)
+    if not inside or x1 <= x0 or bottom <= top:
+        return False
+    face = np.array([round(255 * c) for c in matplotlib.colors.to_rgba(fig.get_facecolor())], dtype=np.uint8)
+    out = np.empty((bottom - top, x1 - x0, 4), dtype=np.uint8)
+    out[...] = face
+    cy0, cy1, cx0, cx1 = max(top, 0), min(bottom, height), max(x0, 0), min(x1, width)
+    out[cy0 - top:cy1 - top, cx0 - x0:cx1 - x0] = canvas[cy0:cy1, cx0:cx1]
+    Image.fromarray(out, "RGBA").save(path, dpi=(dpi, dpi))
+    return True
 
 
 def short_label(label: str) -> str:
@@ -265,7 +308,9 @@ def plot_fit_lobes(target_lobe, fit_lobes, stem, title: str = "") -> list[Path]:
         ax.set_ylim(max(top * 10.0 ** -LOG_DECADES, 1e-6), top * 3.0)
         ax.set_xlabel("theta_o [deg], + on the mirror side")
         ax.set_ylabel("f cos(theta_o) [1/sr]")
-        ax.set_title(f"theta_i = {target_lobe.theta_i_deg[panel]:g} deg", fontsize=9)
+        # y=1: where matplotlib would place it (x labels below, no offset text on a log axis), without
+        # its search over the tick labels on every drawing (a third of this figure's cost).
+        ax.set_title(f"theta_i = {target_lobe.theta_i_deg[panel]:g} deg", fontsize=9, y=1.0)
         ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=7)
     fig.suptitle(title, fontsize=9)
