@@ -13,6 +13,7 @@ function returns a per-pixel map and a scalar summary, so the report can show bo
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 
@@ -39,8 +40,39 @@ def _check_pair(reference: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, np
     return np.maximum(reference, 0.0), np.maximum(test, 0.0)
 
 
-#: Exposures at which HDR-FLIP evaluates LDR-FLIP, spread evenly over its automatic range.
+#: Most exposures at which HDR-FLIP evaluates LDR-FLIP: its own count is one per stop of its
+#: range (at least 2), which a dark background with bright highlights makes 30 and more.
 FLIP_EXPOSURES = 8
+
+#: HDR-FLIP's ACES tone curve, ``(a x^2 + b x + c) / (d x^2 + e x + f)`` with the 0.6 of its
+#: pre-exposure folded in (Andersson et al. 2021, and ``ToneMappingCoefficients`` in FLIP.h).
+_ACES = (0.6 * 0.6 * 2.51, 0.6 * 0.03, 0.0, 0.6 * 0.6 * 2.43, 0.6 * 0.59, 0.14)
+
+
+def hdr_flip_exposures(reference: np.ndarray) -> tuple[float, float, int]:
+    """HDR-FLIP's exposure range for ``reference`` and the exposures it is sampled at: ``(start,
+    stop, count)``.
+
+    Andersson, Nilsson, Shirley & Akenine-Möller, "Visualizing Errors in Rendered High Dynamic
+    Range Images", Eurographics 2021 short papers, Sec. 3: ``start = log2(x_max / Y_max)`` and
+    ``stop = log2(x_max / Y_median)`` over the reference's luminance ``Y``, where ``x_max`` is the
+    input that the ACES tone curve maps to 0.85; one exposure per stop, at least two. As
+    ``flip_evaluator`` 1.7 computes it (float32; the upper median; a median below float32's
+    epsilon counts as epsilon), with the count capped at :data:`FLIP_EXPOSURES`.
+    """
+    a, b, c, d, e, f = (np.float32(v) for v in _ACES)
+    t = np.float32(0.85)
+    qa, qb, qc = a - t * d, b - t * e, c - t * f  # tone(x) = t as qa x^2 + qb x + qc = 0
+    half = np.float32(-0.5) * (qb / qa)
+    x_max = half + np.sqrt(half * half - qc / qa)
+    luminance = _luminance(np.asarray(reference, dtype=np.float32)).reshape(-1)
+    middle = luminance.size // 2
+    median = max(np.partition(luminance, middle)[middle], np.finfo(np.float32).eps)
+    start = float(np.log2(x_max / luminance.max()))
+    # An image dimmer than epsilon everywhere would put stop before start, which the library
+    # answers by ending the process: one exposure's range, then.
+    stop = max(float(np.log2(x_max / np.float32(median))), start)
+    return start, stop, int(min(FLIP_EXPOSURES, max(2, math.ceil(stop - start))))
 
 #: Luminance below which an image counts as black for HDR-FLIP (see :func:`flip`).
 BLACK_LUMINANCE = 1e-10
@@ -59,8 +91,9 @@ def flip(reference: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, float]:
     """HDR-FLIP error map (0 = identical .. 1) and its mean, at the default 67 pixels per degree.
 
     HDR-FLIP is the largest LDR-FLIP over a range of exposures that it derives from the
-    reference; here :data:`FLIP_EXPOSURES` exposures evenly spread over that range (instead of
-    one per stop), so that every comparison costs the same.
+    reference, one exposure per stop (:func:`hdr_flip_exposures`); here at most
+    :data:`FLIP_EXPOSURES`, evenly spread over that range, so that a wide range does not make
+    one comparison take seconds.
 
     HDR-FLIP derives its exposure range from the reference's luminance, and the library
     aborts the whole process (a C++ ``terminate``) when the reference is black. So: two
@@ -84,13 +117,10 @@ def flip(reference: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, float]:
     if ref_black and test_black:
         return np.zeros(reference.shape[:2], dtype=np.float32), 0.0
     reference, test = np.ascontiguousarray(reference), np.ascontiguousarray(test)
-    # HDR-FLIP's own range (start/stop exposure from the reference), sampled at FLIP_EXPOSURES
-    # exposures: by default it takes one per stop, and a dark background with bright highlights
-    # spans 30+ stops, making one comparison take seconds.
-    parameters = {"numExposures": FLIP_EXPOSURES}
-    if ref_black:
-        _, _, used = flip_evaluator.evaluate(test, test, "HDR", applyMagma=False, parameters=parameters)
-        parameters = {k: used[k] for k in ("startExposure", "stopExposure", "numExposures") if k in used}
+    # HDR-FLIP's own range and its one exposure per stop, at most FLIP_EXPOSURES of them. Passed
+    # explicitly: the library would take 30 and more on a dark background with bright highlights.
+    start, stop, count = hdr_flip_exposures(test if ref_black else reference)
+    parameters = {"startExposure": start, "stopExposure": stop, "numExposures": count}
     error_map, mean, _ = flip_evaluator.evaluate(reference, test, "HDR", applyMagma=False, parameters=parameters)
     error_map = np.asarray(error_map, dtype=np.float32)
     if error_map.ndim == 3:

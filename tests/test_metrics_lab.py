@@ -118,3 +118,33 @@ def test_flip_of_identical_images_is_the_librarys_zero_without_calling_it(monkey
     changed[5, 5] += 0.5
     monkeypatch.undo()
     assert metrics.flip(image, changed)[1] > 0.0
+
+
+@pytest.mark.parametrize("dark_share, dark_value", [(0.0, 0.0), (0.3, 1e-4), (0.7, 0.0), (0.7, 1e-9), (0.7, 1e-5)])
+def test_hdr_flip_exposure_range_is_the_librarys_own(dark_share, dark_value):
+    """Andersson et al. 2021's range (start from the largest luminance, stop from the median, a
+    median below epsilon as epsilon) as ``flip_evaluator`` computes it, and its one exposure
+    per stop (at least 2, at most FLIP_EXPOSURES): the same comparison as the library's default."""
+    import flip_evaluator
+
+    rng = np.random.default_rng(7)
+    image = (rng.random((40, 48, 3), dtype=np.float32) ** 4 * 30.0).astype(np.float32)
+    image[: int(dark_share * 40)] = dark_value
+    test = (image * rng.uniform(0.8, 1.2, image.shape)).astype(np.float32)
+    start, stop, count = metrics.hdr_flip_exposures(image)
+    _, library_mean, used = flip_evaluator.evaluate(image, test, "HDR", applyMagma=False)
+    assert start == pytest.approx(used["startExposure"], abs=1e-5)
+    assert stop == pytest.approx(used["stopExposure"], abs=1e-5)
+    assert count == min(metrics.FLIP_EXPOSURES, used["numExposures"])
+    if used["numExposures"] <= metrics.FLIP_EXPOSURES:  # not capped: HDR-FLIP exactly as the library's default
+        assert metrics.flip(image, test)[1] == pytest.approx(library_mean, rel=1e-6)
+
+
+def test_flip_of_an_image_dimmer_than_epsilon_does_not_end_the_process():
+    """Every luminance below float32's epsilon puts the library's own stop exposure before its
+    start, which it answers with exit(-1); the range is then one exposure wide."""
+    image = np.full((16, 16, 3), 1e-8, dtype=np.float32)
+    image[4, 4] = 5e-8
+    start, stop, count = metrics.hdr_flip_exposures(image)
+    assert stop == start and count == 2
+    assert 0.0 <= metrics.flip(image, image * 2.0)[1] <= 1.0
