@@ -330,7 +330,10 @@ def budget(scene, width: int | None = None, height: int | None = None, spp: int 
     full_hack, direct = steps[len(HACK_STEPS) - 1].renders, steps[len(HACK_STEPS)].renders
     validation_spp_used = max(int(validation_spp), source.spp)
     if validation_spp > source.spp:  # the validation's own renders, with enough samples to test
-        full_hack = tuple(lecture_renderer(validation_spp_used, s).render_combinations([HACK_STEPS[1:]])[0]
+        # A seed at the masks' samples and seed (the first, at the default seed) is the fixed
+        # renderer's full hack, already made: the same renderer's image, bit for bit.
+        full_hack = tuple(full_fixed if (validation_spp_used, s) == (MASK_SPP, MASK_SEED) else
+                          lecture_renderer(validation_spp_used, s).render_combinations([HACK_STEPS[1:]])[0]
                           for s in seeds)
         direct = tuple(_mitsuba_render(phong_scene, {"type": "direct"}, validation_spp_used, s) for s in seeds)
     keys = ("flip", "relative_error", "ciede2000")

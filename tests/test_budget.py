@@ -370,3 +370,34 @@ def test_a_sun_and_sky_validates_because_the_hack_samples_the_map_itself():
     result = phongvsphys.budget(scene, spp=16)
     assert any("mean radiance" in note for note in result.notes)
     assert result.validation.passed, (result.validation.figures, result.validation.floor)
+
+
+@pytest.mark.slow
+def test_the_validations_first_seed_at_the_masks_samples_is_the_fixed_renderers_image(monkeypatch):
+    """At the default seed and fewer samples than the validation's, the validation's first
+    full-hack image is the fixed (mask) renderer's: the same renderer (samples, seed), so it is
+    rendered once, and rendering it again gives the same image bit for bit."""
+    from phongvsphys.error_budget import MASK_SEED, MASK_SPP, VALIDATION_SPP, _prepare
+    from phongvsphys.render import lecture as lecture_module
+
+    assert (VALIDATION_SPP, 0) == (MASK_SPP, MASK_SEED)  # the premise: the default seed's first is the fixed one
+    scene = SCENES[[os.path.basename(s) for s in SCENES].index("lecture_point.xml")]
+    made = []
+    original = lecture_module.LectureRenderer.__init__
+
+    def counting(self, scene_, spp=1, seed=0, *args, **kwargs):
+        made.append((int(spp), int(seed)))
+        original(self, scene_, spp, seed, *args, **kwargs)
+
+    monkeypatch.setattr(lecture_module.LectureRenderer, "__init__", counting)
+    result = phongvsphys.budget(scene, size=24, spp=8, seed=0)
+    assert made.count((MASK_SPP, MASK_SEED)) == 1  # the masks' renderer, reused by the validation
+    assert made.count((VALIDATION_SPP, 1)) == 1  # the validation's second seed, its own
+    monkeypatch.undo()
+    assert result.validation.spp == VALIDATION_SPP and result.validation.passed
+    # The premise the reuse rests on: two renderers of the same samples and seed give one image.
+    prepared = _prepare(scene, None, None, 8, 0, 24, None)
+    twice = [lecture_module.LectureRenderer(prepared.phong_scene, spp=MASK_SPP, seed=MASK_SEED, area_samples=4,
+                                            env_samples=4, **prepared.lecture).render_combinations(
+                                                [HACK_STEPS[1:]])[0] for _ in range(2)]
+    assert np.array_equal(twice[0], twice[1])
