@@ -36,8 +36,9 @@ def save_figure(fig, stem) -> list[Path]:
     figure's text three times (a layout pass, the bounding box, the drawing), and text layout
     is most of what a figure costs (about 1.4 s for a four-panel lobe figure on 2 cores, more
     than the fit it shows). Here the figure is drawn once on the Agg canvas, the PNG is that
-    drawing cropped to the bounding box measured on it, and the SVG is drawn once with the
-    layout that drawing found (the layout engine is switched off so that it is not redone).
+    drawing cropped to the bounding box measured on it (where an artist leaves the canvas,
+    matplotlib's own crop of one more drawing: the canvas lacks it), and the SVG is drawn once
+    with the layout that drawing found (the layout engine is switched off so that it is not redone).
     """
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
