@@ -72,7 +72,9 @@ def hdr_flip_exposures(reference: np.ndarray) -> tuple[float, float, int]:
     # An image dimmer than epsilon everywhere would put stop before start, which the library
     # answers by ending the process: one exposure's range, then.
     stop = max(float(np.log2(x_max / np.float32(median))), start)
-    return start, stop, int(min(FLIP_EXPOSURES, max(2, math.ceil(stop - start))))
+    # The count from the float32 difference, as the library rounds it (float64 could round a
+    # range of a whole number of stops up by one).
+    return start, stop, int(min(FLIP_EXPOSURES, max(2, math.ceil(np.float32(stop) - np.float32(start)))))
 
 #: Luminance below which an image counts as black for HDR-FLIP (see :func:`flip`).
 BLACK_LUMINANCE = 1e-10

@@ -47,7 +47,10 @@ def save_figure(fig, stem) -> list[Path]:
     fig.canvas.draw()
     tight = fig.get_tightbbox(fig.canvas.get_renderer())
     box = tight.padded(plt.rcParams["savefig.pad_inches"])
-    fig.set_layout_engine(None)  # the positions stay where the drawing's layout put them
+    # The positions stay where the drawing's layout put them. None means "as the rcParams say",
+    # which could install a fresh engine that lays the figure out again: no engine, whatever they say.
+    with plt.rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
+        fig.set_layout_engine(None)
     if not _write_cropped_png(fig, tight, box, paths[0]):
         fig.savefig(paths[0], dpi=PNG_DPI, bbox_inches=box)
     fig.savefig(paths[1], bbox_inches=box)
@@ -58,9 +61,16 @@ def save_figure(fig, stem) -> list[Path]:
 def _write_cropped_png(fig, tight, box, path) -> bool:
     """Write the part of ``fig``'s Agg drawing inside ``box`` (inches; the padding beyond the
     canvas in the figure's face colour) as a PNG at ``path``; ``False`` (nothing written) when
-    the ``tight`` bounding box of the artists leaves the canvas, whose drawing then lacks them."""
+    the ``tight`` bounding box of the artists leaves the canvas, whose drawing then lacks them,
+    or when ``savefig`` would paint the page otherwise than the canvas (a ``savefig.facecolor``,
+    ``edgecolor`` or ``transparent`` of the rcParams, or a face that is not opaque)."""
     from PIL import Image
 
+    rc = plt.rcParams
+    if (rc["savefig.transparent"] or any(not (isinstance(rc[k], str) and rc[k] == "auto")
+                                         for k in ("savefig.facecolor", "savefig.edgecolor"))
+            or matplotlib.colors.to_rgba(fig.get_facecolor())[3] < 1.0):
+        return False
     canvas = np.asarray(fig.canvas.buffer_rgba())
     height, width = canvas.shape[:2]
     dpi = fig.dpi

@@ -61,10 +61,19 @@ def _same_svg_page(ours, theirs):
         assert expected - 0.5 <= mine <= expected * 1.005
 
 
+def _crops(monkeypatch) -> list:
+    # Whether each save_figure took the crop of its drawing (True) or matplotlib's own (False).
+    taken, crop = [], plots._write_cropped_png
+    monkeypatch.setattr(plots, "_write_cropped_png", lambda *a: taken.append(crop(*a)) or taken[-1])
+    return taken
+
+
 @pytest.mark.slow
-def test_a_figure_whose_labels_leave_the_canvas_is_saved_as_matplotlib_saves_it(tmp_path):
+def test_a_figure_whose_labels_leave_the_canvas_is_saved_as_matplotlib_saves_it(tmp_path, monkeypatch):
     expected_png, expected_svg = _matplotlib_tight(_lobe_like_figure, tmp_path)
+    taken = _crops(monkeypatch)
     png, svg = plots.save_figure(_lobe_like_figure(), tmp_path / "ours")
+    assert taken == [False]  # the canvas lacks the labels: matplotlib's crop of one more drawing
     ours = np.asarray(Image.open(png))
     assert ours.shape == expected_png.shape
     assert np.array_equal(ours, expected_png)
@@ -73,9 +82,11 @@ def test_a_figure_whose_labels_leave_the_canvas_is_saved_as_matplotlib_saves_it(
 
 
 @pytest.mark.slow
-def test_a_cropped_drawing_keeps_matplotlibs_page_and_content(tmp_path):
+def test_a_cropped_drawing_keeps_matplotlibs_page_and_content(tmp_path, monkeypatch):
     expected_png, expected_svg = _matplotlib_tight(_constrained_figure, tmp_path)
+    taken = _crops(monkeypatch)
     png, svg = plots.save_figure(_constrained_figure(), tmp_path / "ours")
+    assert taken == [True]  # everything on the canvas: the PNG is the drawing, cropped
     ours = np.asarray(Image.open(png))
     # The crop rounds the padded box to whole pixels where matplotlib truncates: one pixel at most.
     assert abs(ours.shape[0] - expected_png.shape[0]) <= 1 and abs(ours.shape[1] - expected_png.shape[1]) <= 1
@@ -89,3 +100,24 @@ def test_a_cropped_drawing_keeps_matplotlibs_page_and_content(tmp_path):
     ink = lambda image: float(np.mean(255 - image[..., :3].astype(float)))  # noqa: E731
     assert ink(ours) == pytest.approx(ink(expected_png), rel=0.02)
     _same_svg_page(svg.read_text(), expected_svg)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rc", [{"figure.autolayout": True}, {"figure.constrained_layout.use": True},
+                                {"savefig.transparent": True}, {"savefig.facecolor": "yellow"}])
+def test_the_rcparams_that_change_the_saved_page_are_honoured(tmp_path, monkeypatch, rc):
+    """A matplotlibrc asking for a layout engine does not lay the figure out again after its box
+    was measured (a constrained figure with colour bars then fails to save); one that paints the
+    page (transparent, a face colour) gets matplotlib's own page, not a crop of the canvas."""
+    with matplotlib.rc_context(rc):
+        expected_png, _ = _matplotlib_tight(_constrained_figure, tmp_path)
+        taken = _crops(monkeypatch)
+        png, svg = plots.save_figure(_constrained_figure(), tmp_path / "ours")
+    ours = np.asarray(Image.open(png))
+    assert taken == [not any(k.startswith("savefig.") for k in rc)]
+    assert abs(ours.shape[0] - expected_png.shape[0]) <= 1 and abs(ours.shape[1] - expected_png.shape[1]) <= 1
+    if "savefig.transparent" in rc:
+        assert ours[0, 0, 3] == 0  # the page's corner is transparent, as matplotlib writes it
+    if "savefig.facecolor" in rc:
+        assert tuple(ours[0, 0, :3]) == (255, 255, 0)
+    assert svg.read_text().lstrip().startswith("<?xml")
