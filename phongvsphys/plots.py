@@ -67,9 +67,9 @@ def _write_cropped_png(fig, tight, box, path) -> bool:
     from PIL import Image
 
     rc = plt.rcParams
+    face = matplotlib.colors.to_rgba(fig.get_facecolor())
     if (rc["savefig.transparent"] or any(not (isinstance(rc[k], str) and rc[k] == "auto")
-                                         for k in ("savefig.facecolor", "savefig.edgecolor"))
-            or matplotlib.colors.to_rgba(fig.get_facecolor())[3] < 1.0):
+                                         for k in ("savefig.facecolor", "savefig.edgecolor")) or face[3] < 1.0):
         return False
     canvas = np.asarray(fig.canvas.buffer_rgba())
     height, width = canvas.shape[:2]
@@ -80,9 +80,8 @@ def _write_cropped_png(fig, tight, box, path) -> bool:
               and tight.y1 * dpi <= height + 1)
     if not inside or x1 <= x0 or bottom <= top:
         return False
-    face = np.array([round(255 * c) for c in matplotlib.colors.to_rgba(fig.get_facecolor())], dtype=np.uint8)
     out = np.empty((bottom - top, x1 - x0, 4), dtype=np.uint8)
-    out[...] = face
+    out[...] = [round(255 * c) for c in face]
     cy0, cy1, cx0, cx1 = max(top, 0), min(bottom, height), max(x0, 0), min(x1, width)
     out[cy0 - top:cy1 - top, cx0 - x0:cx1 - x0] = canvas[cy0:cy1, cx0:cx1]
     Image.fromarray(out, "RGBA").save(path, dpi=(dpi, dpi))
