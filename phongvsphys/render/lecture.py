@@ -164,13 +164,21 @@ class LectureRenderer:
         combinations = [Factors.from_names(c) for c in combinations]
         if not combinations:
             return []
-        gb = self.gbuffer
-        images = np.zeros((len(combinations), gb.height, gb.width, 3), dtype=np.float32)
+        parts = []  # (images of the distinct keys, the row of each combination)
         for part, reads in TERM_FACTORS.items():
             keys = [frozenset(c.on()) & reads for c in combinations]
             distinct = list(dict.fromkeys(keys))
-            rendered = self._render_part(part, distinct, monte_carlo, trace_once)
-            images += rendered[[distinct.index(k) for k in keys]]
+            parts.append((self._render_part(part, distinct, monte_carlo, trace_once), [distinct.index(k) for k in keys]))
+        # The parts summed in place, one combination at a time, onto a part that has a row per
+        # combination (the lights' term, in practice): the 128 Shapley images are 100 MB at
+        # 256 x 256, and a fancy-indexed copy of them per part cost 1-3 s of fresh pages a
+        # budget. Two parts: their sum is the same in either order (addition commutes).
+        identity = list(range(len(combinations)))
+        first, *others = sorted(parts, key=lambda part: part[1] != identity)  # one with a row each first
+        images = first[0] if first[1] == identity else first[0][first[1]]
+        for rendered, rows in others:
+            for combination, row in enumerate(rows):
+                images[combination] += rendered[row]
         return list(images)
 
     def _members(self):
