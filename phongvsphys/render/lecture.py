@@ -169,12 +169,10 @@ class LectureRenderer:
             keys = [frozenset(c.on()) & reads for c in combinations]
             distinct = list(dict.fromkeys(keys))
             parts.append((self._render_part(part, distinct, monte_carlo, trace_once), [distinct.index(k) for k in keys]))
-        # The parts summed in place, one combination at a time, onto a part that has a row per
-        # combination (the lights' term, in practice): the 128 Shapley images are 100 MB at
-        # 256 x 256, and a fancy-indexed copy of them per part cost 1-3 s of fresh pages a
-        # budget. Two parts: their sum is the same in either order (addition commutes).
+        # Summed in place onto a part with a row per combination (the lights'): 128 images at
+        # 256 x 256 are 100 MB, and a copy per part costs fresh pages. Two parts commute exactly.
         identity = list(range(len(combinations)))
-        first, *others = sorted(parts, key=lambda part: part[1] != identity)  # one with a row each first
+        first, *others = sorted(parts, key=lambda part: part[1] != identity)
         images = first[0] if first[1] == identity else first[0][first[1]]
         for rendered, rows in others:
             for combination, row in enumerate(rows):
