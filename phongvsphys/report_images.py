@@ -38,23 +38,24 @@ def _write_png(path: Path, image: np.ndarray) -> None:
 DELTA_MAP_MAX = 20.0
 
 
-def _delta_map(previous: np.ndarray, current: np.ndarray, mask: np.ndarray,
-               labs: "metrics.LabCache | None" = None) -> tuple[np.ndarray, float | None]:
+def _delta_map(previous: np.ndarray, current: np.ndarray, mask: np.ndarray, white: float,
+               labs: "metrics.LabCache") -> tuple[np.ndarray, float | None]:
     """CIEDE2000 of ``current``, exposure-matched to ``previous`` over ``mask``, against
     ``previous``, in magma false colour (0 black .. :data:`DELTA_MAP_MAX` white) as 8-bit RGB,
     and its mean over ``mask``: where two steps differ in shape or colour, not brightness.
-    The same map (the reference white over ``mask``, :func:`phongvsphys.metrics.reference_white`)
-    as :func:`phongvsphys.metrics.masked_figures`, so for neighbouring steps the mean is the
-    chain's ``ciede2000_matched``. In the chart's metric; a FLIP map cost 3x more.
-    ``labs``: a :class:`~phongvsphys.metrics.LabCache` shared by the maps of one budget, so that
-    each ``previous`` is converted to Lab once."""
+    ``white``: ``previous``'s reference white over ``mask``
+    (:func:`phongvsphys.metrics.reference_white`); ``labs``: a
+    :class:`~phongvsphys.metrics.LabCache` shared by the maps of one budget, so that each
+    ``previous`` is converted to Lab once. The same map as
+    :func:`phongvsphys.metrics.masked_figures` computes, so for neighbouring steps the mean is
+    the chain's ``ciede2000_matched``. In the chart's metric; a FLIP map cost 3x more."""
     from matplotlib import colormaps
 
     scale = metrics.exposure_scale(previous, current, mask)
-    white = metrics.reference_white(previous, mask)
-    # metrics' own map (private there: the budget only needs its means).
-    delta = np.asarray(metrics._pair_maps(previous, current * (scale if scale is not None else 1.0), white,
-                                          False, labs=labs)[1], dtype=np.float32)
+    matched = current * (scale if scale is not None else 1.0)
+    # The matched image's Lab is not cached: it serves this one map.
+    delta = np.asarray(metrics.ciede2000_fast(labs.of(previous, white), metrics.lab(matched, white)),
+                       dtype=np.float32)
     mean = float(delta[mask].mean()) if mask.any() else None
     rgb = colormaps["magma"](np.clip(delta / DELTA_MAP_MAX, 0.0, 1.0))[..., :3]
     return (rgb * 255.0 + 0.5).astype(np.uint8), mean
@@ -115,10 +116,11 @@ def _write_images(folder: Path, name: str, result) -> tuple[list[dict], list[dic
     pairs = []
     images = [step.image for step in result.steps]  # made once: the Lab cache knows them by identity
     labs = metrics.LabCache()
+    whites = [metrics.reference_white(image, objects) for image in images]
     for b, later in enumerate(result.steps):
         for a, earlier in enumerate(result.steps[:b]):
             png = f"{later.name}.delta.png" if a == b - 1 else f"{later.name}.vs.{earlier.name}.delta.png"
-            rgb, mean = _delta_map(images[a], images[b], objects, labs)
+            rgb, mean = _delta_map(images[a], images[b], objects, whites[a], labs)
             _write_png(folder / png, rgb)
             pairs.append({"a": a, "b": b, "map": relative_link(name, png), "ciede2000": mean})
             if a == b - 1:
