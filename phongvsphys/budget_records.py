@@ -7,6 +7,7 @@ the strict-JSON record and :func:`describe` its sentence). Built by
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -205,7 +206,8 @@ def describe(result: Budget) -> str:
     total = result.total or {}
     def interval(record):
         low, high = record.get("low"), record.get("high")
-        return f" (interval {low:.1f}-{high:.1f})" if low is not None and high is not None else ""
+        defined = all(v is not None and math.isfinite(v) for v in (low, high))
+        return f" (interval {low:.1f}-{high:.1f})" if defined else " (no interval)"
 
     if total.get("estimate") is not None:
         verdict = total.get("matched_verdict") or {}

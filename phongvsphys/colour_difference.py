@@ -31,6 +31,7 @@ class _NumPy:
     """The array operations of :func:`_lab_of` and :func:`_ciede2000_of`, in NumPy (float64)."""
     where, sqrt, cbrt, atan2 = staticmethod(np.where), staticmethod(np.sqrt), staticmethod(np.cbrt), staticmethod(np.arctan2)
     sin, cos, exp, abs = staticmethod(np.sin), staticmethod(np.cos), staticmethod(np.exp), staticmethod(np.fabs)
+    minimum = staticmethod(np.minimum)
 
     @staticmethod
     def value(number: float):
@@ -44,6 +45,7 @@ class _DrJit:
         import drjit as dr
         self.where, self.sqrt, self.cbrt, self.atan2 = dr.select, dr.sqrt, dr.cbrt, dr.atan2
         self.sin, self.cos, self.exp, self.abs = dr.sin, dr.cos, dr.exp, dr.abs
+        self.minimum = dr.minimum
 
     @staticmethod
     def value(number: float):
@@ -71,6 +73,11 @@ def _lab_of(x, r, g, b, white_luminance: float):
 
 
 _DEGREES, _RADIANS = 180.0 / np.pi, np.pi / 180.0
+#: Chroma beyond which CIEDE2000's C^7 / (C^7 + 25^7) is 1 to float64's precision ((25 / C)^7
+#: = 6e-26) and below which float32's C^7 is finite (1e35): a colour far outside Lab's range
+#: (a render 10^5 times brighter than its white, or the estimator's colours below zero) gets
+#: the ratio's limit instead of inf / inf.
+_CHROMA_CAP = 1e5
 
 
 def _ciede2000_of(x, l_1, a_1, b_1, l_2, a_2, b_2):
@@ -82,7 +89,9 @@ def _ciede2000_of(x, l_1, a_1, b_1, l_2, a_2, b_2):
         h = x.atan2(b, a) * _DEGREES
         return x.where((b == 0) & (a == 0), 0.0, x.where(h < 0.0, h + 360.0, h))
 
-    c_bar_7 = (0.5 * (x.sqrt(a_1 * a_1 + b_1 * b_1) + x.sqrt(a_2 * a_2 + b_2 * b_2))) ** 7
+    # C^7 / (C^7 + 25^7) with C at most _CHROMA_CAP: the same ratio (1 to float64's precision
+    # beyond it), where float32's C^7 would be infinite and the ratio NaN.
+    c_bar_7 = x.minimum(0.5 * (x.sqrt(a_1 * a_1 + b_1 * b_1) + x.sqrt(a_2 * a_2 + b_2 * b_2)), _CHROMA_CAP) ** 7
     g = 1.5 - 0.5 * x.sqrt(c_bar_7 / (c_bar_7 + 25.0 ** 7))  # 1 + G
     a_1, a_2 = g * a_1, g * a_2
     c_1, c_2 = x.sqrt(a_1 * a_1 + b_1 * b_1), x.sqrt(a_2 * a_2 + b_2 * b_2)
@@ -102,7 +111,7 @@ def _ciede2000_of(x, l_1, a_1, b_1, l_2, a_2, b_2):
     q = (h_bar - 275.0) * (1.0 / 25.0)
     delta_theta = 30.0 * x.exp(-(q * q))
     c_bar_p = 0.5 * (c_1 + c_2)
-    c_bar_p_7 = c_bar_p ** 7
+    c_bar_p_7 = x.minimum(c_bar_p, _CHROMA_CAP) ** 7
     r_c = 2.0 * x.sqrt(c_bar_p_7 / (c_bar_p_7 + 25.0 ** 7))
     l_mid = 0.5 * (l_1 + l_2) - 50.0
     l_bar_2 = l_mid * l_mid

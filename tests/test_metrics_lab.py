@@ -100,6 +100,25 @@ def test_the_budgets_float32_kernel_is_the_float64_formula_to_rounding():
     assert not metrics.ciede2000_fast(rgb, rgb, 0.8).any()  # identical colours: exactly 0
 
 
+def test_the_float32_kernel_stays_finite_for_colours_far_outside_labs_range():
+    """A render 10^5-10^7 times brighter than its white (an imported model in large units,
+    lit by f_att = 1) and the estimator's colours below zero have chromas whose seventh power
+    is infinite in float32: CIEDE2000 saturates there (about 140), it is no NaN, and it is
+    colour-science's value (``colour.delta_E``, float64) to float32's rounding."""
+    import colour
+
+    rng = np.random.default_rng(5)
+    bright = rng.uniform(0.0, 1.0, (500, 3)) * 10.0 ** rng.uniform(3.0, 7.0, (500, 1))
+    other = rng.uniform(-0.2, 1.0, (500, 3)) * 10.0 ** rng.uniform(-1.0, 5.0, (500, 1))
+    other[:3] = [[0.0, -8049.59, 0.0], [-1e5, 2e4, 3.0], [0.0, 0.0, 0.0]]
+    bright[:3] = [[0.0, 179599.9, 0.0], [5e6, 0.0, 0.0], [6.9e6, 6.9e6, 6.9e6]]
+    white = 1.03
+    fast = metrics.ciede2000_fast(bright.astype(np.float32), other.astype(np.float32), white)
+    assert np.all(np.isfinite(fast))
+    library = colour.delta_E(metrics.lab(bright, white), metrics.lab(other, white), method="CIE 2000")
+    np.testing.assert_allclose(fast, library, rtol=1e-4, atol=2e-4)
+
+
 def test_flip_of_identical_images_is_the_librarys_zero_without_calling_it(monkeypatch):
     """A step that changes nothing compares two equal images: ``metrics.flip`` answers 0 for
     them without the library, which gives exactly 0 too; one changed pixel goes to the
