@@ -111,6 +111,51 @@ def test_import_writes_a_scene_of_phong_materials_from_the_mtl(tmp_path, capsys)
     assert (out / "notes.txt").read_text().splitlines() == notes
 
 
+SQUARES = "".join(f"v {x + dx} {dy} 0\n" for x in range(4) for dx, dy in ((0, 0), (1, 0), (1, 1), (0, 1)))
+
+
+def test_material_names_that_collide_with_the_scenes_ids_get_ids_of_their_own(tmp_path, capsys):
+    """tinyobjloader's and McGuire's Cornell boxes name a material ``light``; the importer's own
+    light and camera are ``light`` and ``camera``, and ``Mat A`` and ``Mat_A`` clean up to one
+    id: each material gets a unique id (said in a note) and keeps its own colour."""
+    write(tmp_path, "m.mtl", "newmtl light\nKd 0.1 0.2 0.3\nnewmtl camera\nKd 0.4 0.4 0.4\n"
+                             "newmtl Mat A\nKd 0.5 0.1 0.1\nnewmtl Mat_A\nKd 0.1 0.5 0.1\n")
+    faces = "".join(f"usemtl {m}\nf {4 * k + 1} {4 * k + 2} {4 * k + 3} {4 * k + 4}\n"
+                    for k, m in enumerate(("light", "camera", "Mat A", "Mat_A")))
+    obj = write(tmp_path, "m.obj", "mtllib m.mtl\n" + SQUARES + faces)
+    out, notes = imported(tmp_path, obj, capsys)
+    scene = mi.load_file(str(out / "scene.xml"), optimize=False)
+    colours = sorted(s.bsdf().phong_parameters().diffuse_rgb for s in scene.shapes())
+    expected = sorted([(0.1, 0.2, 0.3), (0.4, 0.4, 0.4), (0.5, 0.1, 0.1), (0.1, 0.5, 0.1)])
+    assert np.allclose(colours, expected)
+    ids = [s.bsdf().id() for s in scene.shapes()] + [s.id() for s in scene.shapes()]
+    assert len(set(ids)) == len(ids) and not {"light", "camera"} & set(ids)
+    assert any(n.startswith("material 'light': XML id 'light_'") for n in notes)
+    assert any(n.startswith("material 'Mat_A': XML id 'Mat_A_'") for n in notes)
+
+
+def test_a_reflectance_above_1_is_clamped_and_said_naming_the_material(tmp_path, capsys):
+    """``Kd 1.5 ..`` and ``Ka 20 20 20`` (an old way of marking a lamp) are no reflectances:
+    Mitsuba refuses them. The import clamps each channel to 1 and says so, naming the
+    material and its line; an illum 0 material's Kd is a radiance and keeps its value."""
+    write(tmp_path, "m.mtl", "newmtl hot\nKd 1.5 0.2 0.2\nKs 0.1 1.2 0.1\nNs 20\nnewmtl lamp\nKa 20 20 20\n"
+                             "Kd 0.8 0.8 0.8\nnewmtl glow\nillum 0\nKd 3 2 1\n")
+    faces = "".join(f"usemtl {m}\nf {4 * k + 1} {4 * k + 2} {4 * k + 3} {4 * k + 4}\n"
+                    for k, m in enumerate(("hot", "lamp", "glow")))
+    obj = write(tmp_path, "m.obj", "mtllib m.mtl\n" + SQUARES + faces)
+    out, notes = imported(tmp_path, obj, capsys)
+    scene = mi.load_file(str(out / "scene.xml"), optimize=False)
+    hot = phong_of(scene, "default-hot")
+    assert hot.diffuse_rgb == pytest.approx((1.0, 0.2, 0.2)) and hot.specular_rgb == pytest.approx((0.1, 1.0, 0.1))
+    assert phong_of(scene, "default-lamp").ambient_rgb == pytest.approx((1.0, 1.0, 1.0))
+    said = [n for n in notes if "clamped to" in n]
+    assert len(said) == 3 and all("m.mtl:" in n for n in said)
+    assert any(n.startswith("material 'hot'") and "Kd 1.5 0.2 0.2 clamped to 1 0.2 0.2" in n for n in said)
+    assert any(n.startswith("material 'lamp'") and "Ka 20 20 20 clamped to 1 1 1" in n for n in said)
+    glow = next(s for s in scene.shapes() if s.id() == "default-glow")
+    assert glow.is_emitter()
+
+
 @pytest.mark.slow
 def test_lobe_and_view_options(tmp_path, capsys):
     out, _ = imported(tmp_path, BOX, capsys, "--lobe", "phong", "--view", "top")

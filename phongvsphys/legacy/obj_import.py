@@ -230,7 +230,15 @@ def import_obj(obj: Path, out: Path, view: str = "front", lobe: str | None = Non
     used = np.unique(np.concatenate([p.corners[:, :, 0].ravel() for p in model.parts]))
     camera = _frame(model.positions[used], view)
     (out / "meshes").mkdir(exist_ok=True)
-    materials, shapes, taken = {}, [], set()
+    # Every XML id of the scene is unique: the camera's and light's, the materials', the shapes'.
+    materials, shapes, taken = {}, [], {"camera", "light"}
+
+    def unique(base: str) -> str:
+        while base in taken:
+            base += "_"
+        taken.add(base)
+        return base
+
     for part in model.parts:
         name = part.material or "default"
         if name not in materials:
@@ -240,13 +248,13 @@ def import_obj(obj: Path, out: Path, view: str = "front", lobe: str | None = Non
                                     f"(diffuse 0.8 grey)")
             elif part.material is None:
                 result.notes.append("faces before any usemtl: the default material (diffuse 0.8 grey)")
-            materials[name] = phong_material(known, name, lobe, out)
+            materials[name] = phong_material(known, name, lobe, out, unique(xml_id(name)))
+            if materials[name].id != name:
+                result.notes.append(f"material {name!r}: XML id {materials[name].id!r} (ids take letters, digits, "
+                                    f"_ and -, and are unique in the scene)")
             result.notes += materials[name].notes
         material = materials[name]
-        shape_id = xml_id(f"{part.group}-{name}")
-        while shape_id in taken:
-            shape_id += "_"
-        taken.add(shape_id)
+        shape_id = unique(xml_id(f"{part.group}-{name}"))
         result.notes += _part_mesh(model, part, out / "meshes" / f"{shape_id}.ply", shape_id)
         shapes.append((shape_id, f"{shape_id}.ply", material.id, material.emission))
         result.parts[shape_id] = (len(part.corners), material.id)

@@ -90,16 +90,30 @@ def _is_one(colour) -> bool:
     return colour is None or all(abs(c - 1.0) < 1e-12 for c in colour)
 
 
-def phong_material(material: MtlMaterial | None, name: str, lobe: str | None, out: Path) -> PhongMaterial:
+def _reflectance(colour, statement: str, where: str, notes: list):
+    """``colour`` (an MTL ``Kd`` / ``Ks`` / ``Ka``) with each channel at most 1, and a note where
+    one was above: a reflectance reflects at most the light that arrives, and Mitsuba refuses
+    an ``rgb`` reflectance above 1 (a ``Ka`` of 20 is an old way of marking a lamp)."""
+    if colour is None or max(colour) <= 1.0:
+        return colour
+    clamped = tuple(min(c, 1.0) for c in colour)
+    notes.append(f"{where}: {statement} {' '.join(f'{c:g}' for c in colour)} clamped to "
+                 f"{' '.join(f'{c:g}' for c in clamped)} (a reflectance above 1; Mitsuba refuses it)")
+    return clamped
+
+
+def phong_material(material: MtlMaterial | None, name: str, lobe: str | None, out: Path,
+                   xml_name: str | None = None) -> PhongMaterial:
     """The phong BSDF of the MTL ``material`` (``None``: the default material ``name`` gets).
 
     Parameters: ``material`` an :class:`MtlMaterial` or ``None``; ``name`` the name faces use;
     ``lobe`` ``"blinn"`` / ``"phong"`` or ``None`` (the MTL's ``illum 2``: Blinn); ``out`` the
-    scene's folder (textures are written under it).
+    scene's folder (textures are written under it); ``xml_name`` its XML id (default
+    :func:`xml_id` of ``name``; the importer makes it unique in the scene).
     """
     from .. import model
 
-    result = PhongMaterial(xml_id(name), {})
+    result = PhongMaterial(xml_name or xml_id(name), {})
     if material is None:
         result.params["diffuse_reflectance"] = ("rgb", DEFAULT_KD)
         result.params["specular_reflectance"] = ("rgb", (0.0, 0.0, 0.0))
@@ -109,7 +123,8 @@ def phong_material(material: MtlMaterial | None, name: str, lobe: str | None, ou
     kd = material.kd if material.kd is not None else DEFAULT_KD
     if material.kd is None:
         notes.append(f"{where}: no Kd, read as {DEFAULT_KD[0]:g} grey")
-    ks = material.ks if material.ks is not None and illum != 1 else (0.0, 0.0, 0.0)
+    ks = (_reflectance(material.ks, "Ks", where, notes) if material.ks is not None and illum not in (0, 1)
+          else (0.0, 0.0, 0.0))
     if illum == 1 and material.ks is not None and any(material.ks):
         notes.append(f"{where}: illum 1 (no specular term): Ks {' '.join(f'{v:g}' for v in material.ks)} not used")
     if illum > 2:
@@ -118,6 +133,8 @@ def phong_material(material: MtlMaterial | None, name: str, lobe: str | None, ou
     if illum == 0:  # "color = Kd": an emitter of that radiance over a black surface shows exactly Kd
         emission, kd, ks = kd, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
         notes.append(f"{where}: illum 0 (constant colour, no lighting): a black surface emitting radiance Kd")
+    else:  # Kd is a reflectance (with illum 0 a radiance, not bounded)
+        kd = _reflectance(kd, "Kd", where, notes)
     params = result.params
     params["diffuse_reflectance"] = ("rgb", tuple(kd))
     params["specular_reflectance"] = ("rgb", tuple(ks))
@@ -129,7 +146,7 @@ def phong_material(material: MtlMaterial | None, name: str, lobe: str | None, ou
         params["exponent"] = ("float", ns)
     params["lobe"] = ("string", lobe or "blinn")
     if material.ka is not None:
-        params["ambient_reflectance"] = ("rgb", tuple(material.ka))
+        params["ambient_reflectance"] = ("rgb", tuple(_reflectance(material.ka, "Ka", where, notes)))
     maps = {"map_Kd": ("diffuse_reflectance" if illum != 0 else None, material.kd, True),
             "map_Ks": ("specular_reflectance", material.ks, True),
             "map_Ka": ("ambient_reflectance", material.ka, True),
