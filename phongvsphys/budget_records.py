@@ -194,6 +194,13 @@ def _json_safe(value):
 _SHAPLEY_NAMES = {"radiometric": "the lecture's units (1/pi, light colour, area units)"}
 
 
+#: The note of a budget whose every object pixel is black in every render (no light reaches
+#: what the camera sees): its figures are all 0 and say nothing about the lecture's model.
+BLACK_NOTE = ("every object pixel is black in every step, the reference's included: no light reaches what the "
+              "camera sees (one-sided surfaces seen from behind, lights facing away, or no light), so every figure "
+              "is 0 and says nothing about the lecture's model")
+
+
 def _named(step: str) -> str:
     return step.replace("_", " ")
 
@@ -202,6 +209,8 @@ def describe(result: Budget) -> str:
     """One or two sentences in words, generated from ``result``'s figures: the lecture's
     distance to the reference, the largest exposure-matched Shapley share, the largest
     resolved and perceptible step, and the validation."""
+    if BLACK_NOTE in (getattr(result, "notes", None) or ()):
+        return "Every object pixel is black in every step, the reference's included: there is nothing to compare."
     parts = []
     total = result.total or {}
     def interval(record):

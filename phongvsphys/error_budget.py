@@ -57,7 +57,7 @@ import numpy as np
 from . import metrics, verdicts
 from .budget_figures import Estimator, chain_records, masks_of, total_record, validate
 from .budget_records import (VALIDATION_STEP, VALIDATION_THRESHOLD, Budget, Masks, MaterialStandIn, Step,  # noqa: F401
-                             Validation, describe)
+                             BLACK_NOTE, Validation, describe)
 from .render.factors import RADIOMETRIC, Factors
 from .shapley import shapley_values, shares_with_intervals, shapley_matrix
 
@@ -319,6 +319,8 @@ def budget(scene, width: int | None = None, height: int | None = None, spp: int 
         steps.append(Step(name, STEPS[name], renders, time.perf_counter() - t0))
         say(f"{name}: {steps[-1].seconds:.2f} s")
 
+    if not any(np.any(np.asarray(render)[masks.objects] > 0.0) for step in steps for render in step.renders):
+        prepared.notes.append(BLACK_NOTE)
     t0 = time.perf_counter()
     # One white for every figure: the 99th percentile of the full hack's luminance over the objects,
     # from the fixed seed (a percentile of highlights moves with the seed, and with it every figure);

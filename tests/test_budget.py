@@ -401,3 +401,22 @@ def test_the_validations_first_seed_at_the_masks_samples_is_the_fixed_renderers_
                                             env_samples=4, **prepared.lecture).render_combinations(
                                                 [HACK_STEPS[1:]])[0] for _ in range(2)]
     assert np.array_equal(twice[0], twice[1])
+
+
+@pytest.mark.slow
+def test_a_scene_whose_objects_no_light_reaches_says_so_instead_of_passing():
+    """A plane seen from behind (one-sided BSDFs: tinyobjloader's Cornell box from the default
+    view) is black in every render: the budget's figures are all 0. It says so in a note and in
+    its sentence, instead of "0.0 from the reference; the hack reproduces Mitsuba's direct
+    lighting": a lit plane seen from the front says neither."""
+    import mitsuba as mi
+
+    phongvsphys.set_variant()
+    plane = {"type": "rectangle", "bsdf": {"type": "phong", "diffuse_reflectance": {"type": "rgb", "value": 0.5}}}
+    light = {"light": {"type": "point", "position": [0, 0, 3], "intensity": {"type": "rgb", "value": 5.0}}}
+    behind = dict(plane, to_world=mi.ScalarTransform4f().rotate([0, 1, 0], 180))  # its normal away from the camera
+    black = phongvsphys.budget(_scene({"plane": behind}, light, size=16, spp=4))
+    assert phongvsphys.error_budget.BLACK_NOTE in black.notes
+    assert black.sentence().startswith("Every object pixel is black in every step")
+    lit = phongvsphys.budget(_scene({"plane": plane}, light, size=16, spp=4))
+    assert phongvsphys.error_budget.BLACK_NOTE not in lit.notes and "black" not in lit.sentence()
