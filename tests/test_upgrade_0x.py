@@ -177,3 +177,26 @@ def test_d_parameters_reach_attributes_and_included_files(tmp_path, capsys):
     shape = scene.shapes()[0]
     assert np.ravel(mi.traverse(shape.bsdf())["reflectance.value"]) == pytest.approx(0.25)
     assert shape.bbox().max[0] == pytest.approx(1)  # $r keeps its <default> (Mitsuba 3 resolves it)
+
+
+def test_0x_plastics_preserve_colors_is_dropped_and_mitsubas_whole_reason_is_said(tmp_path, capsys):
+    """0.x's plastic read ``preserveColors`` (mitsuba-renderer/mitsuba's data/tests/test_bsdf.xml):
+    Mitsuba 3's plastic refuses it as unreferenced, so the upgrade drops it and says so. Where
+    the upgraded scene still fails, the error is Mitsuba's whole reason on one line (its last
+    line alone, ``- float "sheen": 1``, does not say what is wrong) naming the output file,
+    not the temporary one it was checked in."""
+    old = write(tmp_path, "plastic.xml", """<scene version="0.5.0"><shape type="sphere">
+        <bsdf type="plastic"><boolean name="preserveColors" value="false"/>
+        <srgb name="diffuseReflectance" value="#18455c"/></bsdf></shape></scene>""")
+    new, changes = upgraded(tmp_path, capsys, old)
+    assert any("dropped preserve_colors" in c and "plastic" in c for c in changes)
+    scene = mi.load_file(str(new))
+    assert scene.shapes()[0].bsdf().class_name() == "SmoothPlastic"
+    bad = write(tmp_path, "conductor.xml", """<scene version="0.5.0"><shape type="sphere">
+        <bsdf type="conductor"><float name="sheen" value="1"/></bsdf></shape></scene>""")
+    out = tmp_path / "bad_up.xml"
+    status, _, err = run(["upgrade", bad, "-o", out], capsys)
+    line = one_error_line(err)
+    assert status == 2 and not out.exists()
+    assert 'unreferenced property in bsdf plugin of type "conductor"' in line and '"sheen"' in line
+    assert str(out) in line and ".tmp" not in line

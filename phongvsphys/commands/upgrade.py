@@ -79,7 +79,7 @@ def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = 
                 mi.load_file(tmp)
             except Exception as exc:  # Mitsuba's reason, one line
                 raise UserError(f"upgrade: the upgraded scene still does not load in Mitsuba 3: "
-                                f"{legacy_upgrade.last_line(exc)}") from None
+                                f"{legacy_upgrade.last_line(exc, str(tmp), str(new))}") from None
     echo(f"wrote {new} ({len(rewrite.changes)} changes)")
     return rewrite.changes
 

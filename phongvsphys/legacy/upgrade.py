@@ -336,7 +336,14 @@ def _camel_names(state) -> set[str]:
     return {key for node in state.nodes for key in node.props.keys() if re.search(r"[a-z][A-Z]", key)}
 
 
-def last_line(exc: Exception) -> str:
-    """The last non-empty line of ``exc``'s message: Mitsuba puts the reason there."""
+def last_line(exc: Exception, path: str | None = None, shown: str | None = None) -> str:
+    """Mitsuba's reason in ``exc`` as one line: its lines joined, the source file's
+    ``[parser.cpp:444]`` dropped. A reason of several lines ends in a list (``Found 1
+    unreferenced property in bsdf plugin of type "plastic": - boolean "preserve_colors"``):
+    its last line alone does not say what is wrong. ``path``: a file that the message names
+    (a temporary one) to be shown as ``shown``."""
     lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
-    return lines[-1] if lines else type(exc).__name__
+    if not lines:
+        return type(exc).__name__
+    text = re.sub(r"^\[[\w.]+:\d+\]\s*", "", " ".join(lines))
+    return text.replace(path, shown) if path and shown else text

@@ -46,6 +46,10 @@ KNOWN_PARAMETERS = {
     "independent": {"sample_count", "seed"},
     "stratified": {"sample_count", "seed", "jitter"},
     "envmap": {"filename", "scale", "to_world", "filter_type", "mis_compensation", "bitmap"},
+    # 0.x's plastic read preserveColors, which Mitsuba 3's refuses as unreferenced.
+    "plastic": {"diffuse_reflectance", "specular_reflectance", "int_ior", "ext_ior", "nonlinear"},
+    "roughplastic": {"diffuse_reflectance", "specular_reflectance", "int_ior", "ext_ior", "nonlinear",
+                     "distribution", "alpha", "sample_visible"},
 }
 
 #: The parameter an emitter's colour goes by, and the 0.x default when the file gives none.
