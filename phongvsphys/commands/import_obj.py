@@ -54,8 +54,10 @@ def run_import(obj: Path, out: Path, view: str = "front", lobe: str | None = Non
         try:
             mi.load_file(str(result.scene))
         except Exception as exc:  # Mitsuba's reason, one line
+            from ..legacy.upgrade import last_line
+
             raise UserError(f"import: the imported scene does not load in Mitsuba 3: "
-                            f"{str(exc).strip().splitlines()[-1]}") from None
+                            f"{last_line(exc, str(staging), str(out))}") from None
     for line in result.notes:
         report(f"import: {line}")
     echo(f"wrote {out / 'scene.xml'} ({len(result.parts)} shapes, "
