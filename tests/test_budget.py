@@ -420,3 +420,20 @@ def test_a_scene_whose_objects_no_light_reaches_says_so_instead_of_passing():
     assert black.sentence().startswith("Every object pixel is black in every step")
     lit = phongvsphys.budget(_scene({"plane": plane}, light, size=16, spp=4))
     assert phongvsphys.error_budget.BLACK_NOTE not in lit.notes and "black" not in lit.sentence()
+
+
+def test_a_scene_of_instances_is_refused_naming_them():
+    """Mitsuba's <shapegroup> / <instance> (mitsuba-data's tests/scenes/instancing): the hack
+    shades a hit by its shape's BSDF, and an instance has none, so the G-buffer would see "no
+    object"; the refusal names the instances instead. The same shapes written out load."""
+    import mitsuba as mi
+
+    phongvsphys.set_variant()
+    group = {"type": "shapegroup", "ball": {"type": "sphere", "bsdf": {"type": "phong"}}}
+    light = {"light": {"type": "point", "position": [0, 0, 3], "intensity": {"type": "rgb", "value": 5.0}}}
+    scene = _scene({"group": group, "copy": {"type": "instance", "shapegroup": {"type": "ref", "id": "group"}}}, light,
+                   size=8, spp=1)
+    with pytest.raises(ValueError, match=r"1 <instance> shape\(s\) of a <shapegroup>"):
+        phongvsphys.render_hack(mi.load_dict(scene))
+    flat = _scene({"ball": group["ball"]}, light, size=8, spp=1)
+    assert phongvsphys.render_hack(mi.load_dict(flat)).max() > 0.0

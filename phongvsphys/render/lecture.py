@@ -19,7 +19,7 @@ import numpy as np
 from ..scene_io import load_scene
 from .factors import CONVENTIONS  # the conventions render_hack accepts: shade's
 from .gbuffer import _check_count, _check_seed, gbuffer, make_visibility
-from .scene_inputs import _environment_light, _is_black, lights_from_scene, materials_from_scene
+from .scene_inputs import _environment_light, _is_black, lights_from_scene, materials_from_scene, refuse_instances
 
 __all__ = ["render_hack", "LectureRenderer", "HackRenderer", "CONVENTIONS"]
 
@@ -37,17 +37,17 @@ class LectureRenderer:
 
     def __init__(self, scene, spp: int = 1, seed: int = 0, area_samples: int = 256, env_samples: int = 4,
                  attenuation=None, spot_exponent=None):
-        spp, seed = _check_count(spp, "spp"), _check_seed(seed)
+        spp, self.seed = _check_count(spp, "spp"), _check_seed(seed)
         self.area_samples = _check_count(area_samples, "area_samples")
         self.env_samples = _check_count(env_samples, "env_samples")
         self.scene = load_scene(scene)
-        self.seed = seed
+        refuse_instances(self.scene)
         self.lights = lights_from_scene(self.scene, self.area_samples, attenuation, spot_exponent)
         self.environment = None
         environment = self.scene.environment()
         if environment is not None and environment.class_name() != "ConstantBackgroundEmitter":
             self.environment = _environment_light(environment)[1]
-        self.gbuffer = gbuffer(self.scene, spp, seed)
+        self.gbuffer = gbuffer(self.scene, spp, self.seed)
         self.visibility = make_visibility(self.scene)
         self._materials = {}
         self._members_made = None  # _members(), once

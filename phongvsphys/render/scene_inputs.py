@@ -73,6 +73,16 @@ def _name(obj) -> str:
     return obj.id() or obj.class_name()
 
 
+def refuse_instances(scene) -> None:
+    """A ``ValueError`` for a scene with ``<instance>`` shapes (of a ``<shapegroup>``): the hack
+    shades each hit by its shape's own BSDF, and an instance's hits name the instance, which
+    has none (the G-buffer would see no object). Parameter ``scene``: a loaded ``mi.Scene``."""
+    instances = [shape for shape in scene.shapes() if shape.class_name() == "Instance"]
+    if instances:
+        raise ValueError(f"the scene has {len(instances)} <instance> shape(s) of a <shapegroup>, which the lecture's "
+                         f"hack does not follow: write the group's shapes into the scene themselves")
+
+
 def _mean_area_radiance(emitter, samples: int = 1 << 12) -> tuple[float, float, float]:
     """The mean radiance of a textured area emitter over its shape (uniform in area), as
     Mitsuba evaluates it: the hack's stated approximation of a textured area light."""
