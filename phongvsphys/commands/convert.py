@@ -38,16 +38,30 @@ def _phong_scene(source: Path, staging: Path) -> list[str]:
     """Write ``staging/source.xml``: the OBJ ``source`` imported, or the Mitsuba 3 scene ``source``
     with its file names made right for the new folder. Returns the import's notes."""
     from ..legacy.obj_import import import_obj
-    from ..legacy.upgrade import _read_xml, _relocate_paths
+    from ..legacy.upgrade import _inline_includes, _read_xml, _relocate_paths
 
     if source.suffix.lower() == ".obj":
         result = import_obj(source, staging)
         os.replace(result.scene, staging / "source.xml")
         return result.notes
     root = _read_xml(source, "the scene")
+    # Its file names, search paths and includes made right for the staging folder (the
+    # included files inlined, themselves relocated), as upgrade writes a scene elsewhere.
     _relocate_paths(root, source.resolve().parent, staging)
+    _inline_includes(root, source.resolve().parent, staging, str(source))
+    # Materials are converted by id: an inline BSDF (0.x scenes and upgrade's output hold
+    # them) gets one of its own, unique in the scene.
+    taken, named = {e.get("id") for e in root.iter() if e.get("id")}, []
+    for element in root.iter("bsdf"):
+        if not element.get("id"):
+            ident, count = element.get("type", "bsdf"), 1
+            while f"{ident}_{count}" in taken:
+                count += 1
+            element.set("id", f"{ident}_{count}")
+            taken.add(f"{ident}_{count}")
+            named.append(f"{ident}_{count}")
     (staging / "source.xml").write_text(ET.tostring(root, encoding="unicode"), encoding="utf-8")
-    return []
+    return [f"{len(named)} inline BSDF(s) named {', '.join(named)} (materials are converted by id)"] if named else []
 
 
 def run_convert(source: Path, out: Path, to: str = "physical", quick: bool = False, variant: str | None = None,
@@ -78,7 +92,9 @@ def run_convert(source: Path, out: Path, to: str = "physical", quick: bool = Fal
         try:
             scene = mi.load_file(str(staging / "source.xml"), optimize=False)
         except Exception as exc:
-            raise UserError(f"convert: cannot load {source}: {str(exc).strip().splitlines()[-1]}") from None
+            from ..legacy.upgrade import last_line
+
+            raise UserError(f"convert: cannot load {source}: {last_line(exc, str(staging / 'source.xml'), str(source))}") from None
         named = {b.get("id") for b in ET.parse(staging / "source.xml").getroot().iter("bsdf") if b.get("id")}
         bsdfs = {}
         for shape in scene.shapes():

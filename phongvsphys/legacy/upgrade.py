@@ -69,16 +69,21 @@ def _node_name(props) -> str:
 def _relocate_paths(root: ET.Element, base_dir: Path, out_dir: Path) -> list[str]:
     """Make the relative file names of the scene ``root`` (read from ``base_dir``) right for a
     copy written to ``out_dir``: each ``<string name="filename">`` (meshes, textures) that
-    exists is made relative to ``out_dir``. (``<include>``s are inlined: :func:`_inline_includes`.)"""
+    exists, and each ``<path value>`` (a folder Mitsuba searches for the file names, as
+    mitsuba-data's scenes add ``../../common``), is made relative to ``out_dir``.
+    (``<include>``s are inlined: :func:`_inline_includes`.)"""
     changes = []
     for element in root.iter():
-        if element.tag == "string" and element.get("name") == "filename":
-            value = element.get("value", "")
-            if value and not os.path.isabs(value) and (base_dir / value).exists():
-                moved = os.path.relpath((base_dir / value).resolve(), out_dir.resolve())
-                if moved != value:
-                    element.set("value", moved)
-                    changes.append(f"filename {value!r} -> {moved!r} (relative to the new scene's folder)")
+        kind = ("filename" if element.tag == "string" and element.get("name") == "filename"
+                else "path" if element.tag == "path" else None)
+        if kind is None:
+            continue
+        value = element.get("value", "")
+        if value and not os.path.isabs(value) and (base_dir / value).exists():
+            moved = os.path.relpath((base_dir / value).resolve(), out_dir.resolve())
+            if moved != value:
+                element.set("value", moved)
+                changes.append(f"{kind} {value!r} -> {moved!r} (relative to the new scene's folder)")
     return changes
 
 
