@@ -406,3 +406,24 @@ def test_map_ns_is_data_and_map_ks_colour_each_times_its_value(tmp_path, capsys)
     assert np.array(params["specular_reflectance.data"]).reshape(-1, 3)[0] == pytest.approx(
         (0.5, 0.5 * decoded, 0.5 * decoded), rel=1e-4)
     assert sum("multiplied by its" in n for n in notes) == 2
+
+
+def test_map_options_are_skipped_and_said_and_a_repeated_material_is_said(tmp_path, capsys):
+    """tinyobjloader's colorspace-issue-184.mtl writes ``map_Kd -colorspace sRGB -o 0.1 diffuse.jpg``:
+    ``-colorspace`` is no option of the MTL spec, and took the whole line as the file name.
+    Options are skipped (an unknown one with its argument), and because ``-o``, ``-s`` or
+    ``-clamp`` change the mapping, the import says that they are not applied. A material
+    defined twice keeps the later definition, and says so."""
+    mi.Bitmap(np.full((4, 4, 3), 200, dtype=np.uint8)).write(str(tmp_path / "diffuse.png"))
+    write(tmp_path, "m.mtl", "newmtl a\nKd 0.2 0.2 0.2\nnewmtl a\nKd 0.9 0.9 0.9\n"
+                             "map_Kd -colorspace sRGB -o 0.1 -clamp on diffuse.png\n")
+    obj = write(tmp_path, "m.obj", "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\n"
+                                   "usemtl a\nf 1/1 2/2 3/3\n")
+    out, notes = imported(tmp_path, obj, capsys)
+    params = mi.traverse(mi.load_file(str(out / "scene.xml")).shapes()[0].bsdf())
+    decoded = ((200 / 255 + 0.055) / 1.055) ** 2.4  # the later Kd 0.9 times the texture
+    assert np.array(params["diffuse_reflectance.data"]).reshape(-1, 3)[0] == pytest.approx((0.9 * decoded,) * 3, rel=1e-4)
+    [options] = [n for n in notes if "not applied" in n]
+    assert "m.mtl:5" in options and "-colorspace sRGB, -o 0.1, -clamp on" in options
+    [again] = [n for n in notes if "defined again" in n]
+    assert "m.mtl:3" in again and "m.mtl:1" in again

@@ -154,22 +154,25 @@ def _is_number(word: str) -> bool:
     return True
 
 
-def _map_file(words, where: str, statement: str) -> str:
-    """The file name of a ``map_*`` statement: what follows its options (:data:`_MAP_OPTIONS`)."""
-    position = 0
-    while position < len(words) - 1 and words[position] in _MAP_OPTIONS:
-        option = words[position]
+def _map_file(words, where: str, statement: str) -> tuple[str, list[str]]:
+    """The file name of a ``map_*`` statement, what follows its options (:data:`_MAP_OPTIONS`),
+    and those options as written. An option the spec does not name (``-colorspace sRGB``, which
+    tinyobjloader reads) is taken with one argument word."""
+    position, options = 0, []
+    while position < len(words) - 1 and words[position].startswith("-") and not _is_number(words[position]):
+        option, start = words[position], position
         position += 1
-        if option in _WORD_OPTIONS:  # on / off, a channel, a name: one word
-            position += 1
-            continue
-        taken = 0
-        while taken < _MAP_OPTIONS[option] and position < len(words) - 1 and _is_number(words[position]):
-            position, taken = position + 1, taken + 1
+        if option in _WORD_OPTIONS or option not in _MAP_OPTIONS:  # on / off, a channel, a name: one word
+            position += 1 if position < len(words) - 1 else 0
+        else:
+            taken = 0
+            while taken < _MAP_OPTIONS[option] and position < len(words) - 1 and _is_number(words[position]):
+                position, taken = position + 1, taken + 1
+        options.append(" ".join(words[start:position]))
     name = " ".join(words[position:])
     if not name:
         raise UserError(f"{where}: {statement} names no texture file")
-    return name
+    return name, options
 
 
 def read_mtl(path: Path) -> tuple[dict, list]:
@@ -181,6 +184,9 @@ def read_mtl(path: Path) -> tuple[dict, list]:
         if keyword == "newmtl":
             if not words:
                 raise UserError(f"{where}: newmtl names no material")
+            if " ".join(words) in materials:
+                notes.append(f"{where}: material {' '.join(words)!r} defined again: this definition replaces the "
+                             f"one at {materials[' '.join(words)].where}")
             current = materials[" ".join(words)] = MtlMaterial(" ".join(words), where)
             continue
         if current is None:
@@ -198,7 +204,10 @@ def read_mtl(path: Path) -> tuple[dict, list]:
                 raise UserError(f"{where}: illum is an illumination model 0 to 10, got {' '.join(words)}")
             current.illum = int(value)
         elif keyword in TEXTURE_MAPS:
-            name = _map_file(words, where, keyword)
+            name, options = _map_file(words, where, keyword)
+            if options:
+                notes.append(f"{where}: {keyword} option(s) {', '.join(options)} not applied (the texture is read "
+                             f"as it is, mapped by the mesh's UVs)")
             texture = Path(name) if os.path.isabs(name) else path.parent / name
             if not texture.is_file():
                 raise UserError(f"{where}: the {keyword} texture {name!r} is not a file ({texture})")
