@@ -63,8 +63,8 @@ class Estimator:
         Lab is the estimator's (else that of ``first``'s mean, :func:`phongvsphys.metrics.reference_white`);
         ``exposure_match``: ``second`` is first scaled by the exposure that best matches
         ``first`` (:func:`phongvsphys.metrics.exposure_scale`, on the seeds' means). Returns
-        ``{"ciede2000": Estimate, "relative": Estimate, "exposure_scale", "per_material":
-        {id: {"ciede2000": Estimate}}}`` (estimates as dicts).
+        ``{"ciede2000": Estimate, "relative": Estimate, "per_material": {id: {"ciede2000":
+        Estimate}}}`` (estimates as dicts), with ``"exposure_scale"`` where ``exposure_match``.
         """
         mean_first = 0.5 * (np.asarray(first[0], dtype=np.float32) + first[1])
         scale = None
@@ -83,8 +83,9 @@ class Estimator:
                                             verdicts.squared_relative(luminance[lit]))
         lit_blocks = verdicts.Blocks.of(_scatter(self.masks.objects, lit))
         result = {"ciede2000": self._estimate(colour, self.blocks, verdicts.JUST_NOTICEABLE),
-                  "relative": self._estimate(relative, lit_blocks, None), "exposure_scale": scale,
-                  "per_material": {}}
+                  "relative": self._estimate(relative, lit_blocks, None), "per_material": {}}
+        if exposure_match:  # the raw figures have none (not an undefined one)
+            result["exposure_scale"] = scale
         for name, blocks in self.materials.items():
             keep = self.masks.materials[name][self.masks.objects]
             result["per_material"][name] = {"ciede2000": self._estimate(colour.restricted(keep), blocks,

@@ -420,6 +420,10 @@ def test_a_scene_whose_objects_no_light_reaches_says_so_instead_of_passing():
     assert black.sentence().startswith("Every object pixel is black in every step")
     lit = phongvsphys.budget(_scene({"plane": plane}, light, size=16, spp=4))
     assert phongvsphys.error_budget.BLACK_NOTE not in lit.notes and "black" not in lit.sentence()
+    # The raw estimates have no exposure scale (rather than an undefined one, which the page
+    # explained as "no object pixel is lit in both images"); the matched ones have theirs.
+    for record in lit.chain:
+        assert "exposure_scale" not in record["raw"] and record["matched"]["exposure_scale"] > 0.0
 
 
 def test_a_scene_of_instances_is_refused_naming_them():
