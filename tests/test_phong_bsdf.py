@@ -814,3 +814,19 @@ def test_gradient_reaches_a_reflectance_channel_that_is_exactly_zero():
     # At wi = wo = N: d/dk_d = cos/pi = 1/pi, d/dk_s = (n+2)/(2 pi) (the normalised mirror lobe).
     assert float(dr.grad(params["diffuse_reflectance.value"]).x[0]) == pytest.approx(1 / math.pi, rel=1e-5)
     assert float(dr.grad(params["specular_reflectance.value"]).x[0]) == pytest.approx(12 / (2 * math.pi), rel=1e-5)
+
+
+def test_the_energy_rescale_is_warned_once_per_process_not_once_per_load(capfd):
+    """A tool loads one scene many times (a budget's renderers, convert's fits): each load made
+    a new BSDF that warned again, 12 identical lines for one material. Now the warning is
+    logged once per process and message; another rescale is still warned."""
+    def load(kd):
+        return mi.load_dict({"type": "phong", "diffuse_reflectance": {"type": "rgb", "value": kd},
+                             "specular_reflectance": {"type": "rgb", "value": 0.5}})
+
+    capfd.readouterr()
+    first = [load(0.9123) for _ in range(3)]  # peaks no other test uses: the warnings are the process's
+    assert all(b.phong_parameters().energy_scale == pytest.approx(0.99 / 1.4123) for b in first)
+    assert capfd.readouterr().out.count("max(k_d + k_s) = 1.412 > 1") == 1
+    load(0.9456)
+    assert capfd.readouterr().out.count("max(k_d + k_s) = 1.446 > 1") == 1

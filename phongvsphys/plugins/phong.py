@@ -194,6 +194,10 @@ def _constant_rgb(texture):
     return tuple(float(v) for v in np.broadcast_to(value[:3] if value.size >= 3 else value[:1], 3))
 
 
+#: The energy-rescale warnings already logged in this process (:meth:`PhongBSDF.parameters_changed`).
+_ENERGY_WARNINGS: set = set()
+
+
 def make_phong_bsdf_class():
     """Define the ``phong`` BSDF class for the *active* variant (``mi.BSDF`` differs per variant)."""
 
@@ -247,11 +251,14 @@ def make_phong_bsdf_class():
             peak = self._peak_reflectance(kd_max, ks_max)
             scale = model.energy_scale(peak, self.m_ensure_energy)
             if scale != 1.0:
-                if not self.m_warned:
-                    mi.Log(mi.LogLevel.Warn,
-                           f"phong: max(k_d + k_s) = {peak:.4g} > 1 violates energy conservation; "
+                message = (f"phong: max(k_d + k_s) = {peak:.4g} > 1 violates energy conservation; "
                            f"scaling both by {scale:.4g} (set ensure_energy_conservation=false to keep them)")
-                    self.m_warned = True
+                # Once per process and message: a tool loads one scene many times (a budget's
+                # renderers, convert's fits), and each load made a new instance that warned again.
+                if not self.m_warned and message not in _ENERGY_WARNINGS:
+                    mi.Log(mi.LogLevel.Warn, message)
+                    _ENERGY_WARNINGS.add(message)
+                self.m_warned = True
             kd_lum, ks_lum = self._mean_luminance(self.m_diffuse, kd_mean), self._mean_luminance(self.m_specular, ks_mean)
             # Clipped to [0, 1]: a probability, even for textures whose mean alone was checked.
             weight = model.specular_sampling_weight(kd_lum, ks_lum)
