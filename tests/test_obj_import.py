@@ -427,3 +427,19 @@ def test_map_options_are_skipped_and_said_and_a_repeated_material_is_said(tmp_pa
     assert "m.mtl:5" in options and "-colorspace sRGB, -o 0.1, -clamp on" in options
     [again] = [n for n in notes if "defined again" in n]
     assert "m.mtl:3" in again and "m.mtl:1" in again
+
+
+def test_a_view_that_sees_no_face_from_its_front_is_said_with_the_view_that_does(tmp_path, capsys):
+    """tinyobjloader's usemtl-issue-104.obj is a floor at y = 0: the front view sees it edge-on,
+    and its Cornell box from the front sees the outside of the back wall; either renders
+    black, which the import said nothing of. It now names the view that sees most; a model
+    the front view sees says nothing."""
+    floor = write(tmp_path, "floor.obj", "v -1 0 1\nv 1 0 1\nv 1 0 -1\nv -1 0 -1\nf 1 2 3 4\n")  # normal +y
+    _, notes = imported(tmp_path, floor, capsys)
+    [note] = [n for n in notes if "sees a face from its front" in n]
+    assert note.startswith("camera: the front view sees a face from its front in 0.0% of its pixels")
+    assert note.endswith("--view top")
+    assert "its front" in (tmp_path / "imported" / "notes.txt").read_text()
+    wall = write(tmp_path, "wall.obj", "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nf 1 2 3 4\n")  # normal +z
+    status, _, err = run(["import", wall, "-o", tmp_path / "second", "--size", "24x16", "--spp", "4"], capsys)
+    assert status == 0 and "sees a face from its front" not in err

@@ -53,11 +53,12 @@ SCENE_VERSION = "3.0.0"
 @dataclass
 class ImportResult:
     """What :func:`import_obj` wrote: ``scene`` (the scene.xml path), ``parts`` (shape id ->
-    (triangles, material id)), ``notes`` (one line each)."""
+    (triangles, material id)), ``notes`` (one line each), ``cameras`` (each view's framing)."""
 
     scene: Path
     parts: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
+    cameras: dict = field(default_factory=dict)  # view -> (origin, target, up) of each view's framing
 
 
 def _part_mesh(model, part, path: Path, name: str) -> list[str]:
@@ -107,6 +108,36 @@ def _frame(positions: np.ndarray, view: str):
     direction, up = (np.asarray(v, dtype=np.float64) for v in VIEWS[view])
     distance = radius / math.sin(math.radians(FOV / 2))  # the bounding sphere touches the smaller side
     return centre + direction * distance, centre, up, distance, radius
+
+
+#: Below this share of a view's pixels showing a face from its front, the import names a better view.
+SEEN_FROM_FRONT_MIN = 0.01
+
+
+def front_shares(scene, cameras: dict, pixels: int = 32) -> dict:
+    """Per view, the share of a ``pixels`` x ``pixels`` pinhole image (the import's field of
+    view) whose first hit shows a face from its front (the shading normal's side): one-sided
+    materials are black from behind, and a plane seen edge-on shows nothing, so near 0 the
+    view sees no lit surface. Parameters: ``scene`` the loaded ``mi.Scene``; ``cameras`` view
+    -> (origin, target, up), :attr:`ImportResult.cameras`."""
+    import drjit as dr
+    import mitsuba as mi
+
+    steps = (np.arange(pixels) + 0.5) / pixels * 2.0 - 1.0
+    x, y = (a.reshape(-1, 1) for a in np.meshgrid(steps, -steps))
+    shares = {}
+    for view, (origin, target, up) in cameras.items():
+        forward = (target - origin) / np.linalg.norm(target - origin)
+        right = np.cross(forward, up)
+        right /= np.linalg.norm(right)
+        directions = forward + math.tan(math.radians(FOV / 2)) * (x * right + y * np.cross(right, forward))
+        directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+        ray = mi.Ray3f(mi.Point3f(*(np.full(len(directions), c, dtype=np.float32) for c in origin)),
+                       mi.Vector3f(*(np.ascontiguousarray(directions[:, k], dtype=np.float32) for k in range(3))))
+        si = scene.ray_intersect(ray)
+        front = dr.select(si.is_valid() & (mi.Frame3f.cos_theta(si.wi) > 0.0), 1.0, 0.0)  # wi: the shading frame's
+        shares[view] = float(np.asarray(front, dtype=np.float64).mean())
+    return shares
 
 
 def _add(parent: ET.Element, tag: str, name: str | None = None, value=None, **attributes) -> ET.Element:
@@ -229,6 +260,7 @@ def import_obj(obj: Path, out: Path, view: str = "front", lobe: str | None = Non
     result = ImportResult(out / "scene.xml", notes=list(model.notes))
     used = np.unique(np.concatenate([p.corners[:, :, 0].ravel() for p in model.parts]))
     camera = _frame(model.positions[used], view)
+    result.cameras = {other: _frame(model.positions[used], other)[:3] for other in VIEWS}
     (out / "meshes").mkdir(exist_ok=True)
     # Every XML id of the scene is unique: the camera's and light's, the materials', the shapes'.
     materials, shapes, taken = {}, [], {"camera", "light"}
