@@ -138,6 +138,39 @@ def test_physical_matches_mitsuba_direct_for_delta_lights(tmp_path, kind):
     assert close > 0.99
 
 
+@pytest.mark.parametrize("texture", [
+    {"type": "checkerboard", "color0": {"type": "rgb", "value": [0.8, 0.2, 0.1]},
+     "color1": {"type": "rgb", "value": [0.1, 0.3, 0.7]}, "to_uv": "scale"},
+    {"type": "bitmap", "filter_type": "nearest", "raw": False}])
+def test_a_textured_diffuse_bsdf_is_lambert_with_its_texture(texture):
+    """Mitsuba's own scenes put a checkerboard ``diffuse`` under everything (17 of 35 of
+    mitsuba-data's docs scenes): the hack shades it as the phong model with a textured k_d and
+    k_s = 0, evaluating the BSDF's own reflectance per ray, so that it matches Mitsuba's
+    ``direct`` on the same rays pixel for pixel (a point light, no noise), checker and all."""
+    import mitsuba as mi
+    from phongvsphys.hack import render_hack
+
+    if texture["type"] == "checkerboard":
+        texture = dict(texture, to_uv=mi.ScalarTransform4f().scale([4, 4, 1]))
+    else:
+        pixels = np.random.default_rng(2).uniform(0.05, 0.95, (8, 8, 3)).astype(np.float32)
+        texture = dict(texture, bitmap=mi.Bitmap(pixels))
+    scene = mi.load_dict({
+        "type": "scene", "integrator": {"type": "direct"},
+        "sensor": {"type": "perspective", "fov": 40,
+                   "to_world": mi.ScalarTransform4f().look_at([0, 0, 3], [0, 0, 0], [0, 1, 0]),
+                   "film": {"type": "hdrfilm", "width": 32, "height": 32, "rfilter": {"type": "box"}}},
+        "floor": {"type": "rectangle", "bsdf": {"type": "diffuse", "reflectance": texture}},
+        "light": {"type": "point", "position": [0.3, 0.2, 2.0], "intensity": {"type": "rgb", "value": 4.0}}})
+    reference = np.asarray(mi.render(scene, spp=4, seed=1))
+    image = render_hack(scene, convention="physical", shadows=True, spp=4, seed=1)
+    lit = _lit(reference)
+    assert lit.mean() > 0.8  # the plane fills most of the frame
+    assert _relative_l1(image, reference, lit) < 1e-4
+    # The texture, not its mean: the image has the texture's contrast.
+    assert np.ptp(reference[lit][:, 2] / reference[lit].sum(axis=-1)) > 0.3
+
+
 def _direct_reference(scene, spp, seed, passes):
     """Mitsuba's ``direct`` integrator on render_hack's own primary rays, averaged over
     ``passes`` independent samplers, box-filtered like render_hack: an (H, W, 3) image."""

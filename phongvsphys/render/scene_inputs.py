@@ -27,6 +27,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .factors import Factors
@@ -231,6 +233,47 @@ def _texture_mean(texture) -> tuple[float, float, float]:
     return _rgb(float(np.mean(np.asarray(texture.mean()))))
 
 
+class DiffuseReflectance:
+    """A ``diffuse`` BSDF's textured reflectance as a texture of the hack (``eval(si)``,
+    ``mean()``), read through the BSDF's own ``eval_diffuse_reflectance``: Mitsuba exposes a
+    C++ BSDF's texture only through its traversed parameters, and its reflectance at a hit
+    through that method, which is what its ``eval`` multiplies by 1 / pi.
+
+    Parameter ``bsdf``: a loaded ``diffuse`` BSDF whose ``reflectance`` is a texture (a bitmap,
+    a checkerboard, a mesh attribute)."""
+
+    #: Stratified UVs over which :meth:`mean` averages the reflectance (a mesh attribute,
+    #: which no UV reaches, averages to its value at the first vertex).
+    MEAN_SAMPLES = 256
+
+    def __init__(self, bsdf):
+        self.bsdf = bsdf
+
+    def eval(self, si):
+        return self.bsdf.eval_diffuse_reflectance(si)
+
+    def mean(self):
+        import drjit as dr
+        import mitsuba as mi
+
+        side = int(math.isqrt(self.MEAN_SAMPLES))
+        u = (np.arange(side * side) % side + 0.5) / side
+        v = (np.arange(side * side) // side + 0.5) / side
+        si = dr.zeros(mi.SurfaceInteraction3f, side * side)
+        si.uv = mi.Point2f(u.astype(np.float32), v.astype(np.float32))
+        si.wi = mi.Vector3f(0.0, 0.0, 1.0)
+        return float(np.mean(np.asarray(mi.Color3f(self.eval(si)), dtype=np.float64)))
+
+
+def _textured_diffuse(bsdf) -> bool:
+    """Whether ``bsdf`` is a ``diffuse`` BSDF with a textured reflectance (no constant ``reflectance.value``)."""
+    import mitsuba as mi
+
+    from ..bsdf_reading import plugin_name
+
+    return plugin_name(bsdf) == "diffuse" and "reflectance.value" not in mi.traverse(bsdf).keys()
+
+
 def material_from_bsdf(bsdf, shape_name: str = ""):
     """The :class:`~phongvsphys.lights.Material` of one BSDF and its textures.
 
@@ -246,6 +289,13 @@ def material_from_bsdf(bsdf, shape_name: str = ""):
     from ..lights import Material
     from ..bsdf_reading import phong_equivalent, plugin_name
 
+    if _textured_diffuse(bsdf):  # Lambert with a texture: the phong model with a textured k_d and k_s = 0
+        from ..materials import PhongEquivalent
+
+        texture = DiffuseReflectance(bsdf)
+        mean = _texture_mean(texture)
+        return (Material.from_phong(PhongEquivalent(mean, (0.0, 0.0, 0.0), 1.0, "blinn")), True,
+                {"diffuse": texture, "ambient": texture})
     if not hasattr(bsdf, "phong_parameters"):
         equivalent = phong_equivalent(bsdf, shape_name=shape_name)
         return Material.from_phong(equivalent), True, {}
