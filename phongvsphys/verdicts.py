@@ -93,6 +93,8 @@ class Blocks:
     def pixels(self, image) -> np.ndarray:
         """The mask's pixels of ``image`` ((H, W, C) or (H, W)), in the order of ``index``."""
         image = np.asarray(image)
+        if image.shape[:2] != self.mask.shape:
+            raise ValueError(f"an image of {image.shape[:2]} pixels for a mask of {self.mask.shape}")
         # A take of flat indices: a tenth of the time of boolean indexing, the same values.
         return np.take(image.reshape((-1,) + image.shape[2:]), self.flat, axis=0)
 

@@ -174,3 +174,26 @@ def test_a_scene_with_a_search_path_an_include_and_an_inline_phong_converts(tmp_
     scene = mi.load_file(str(out / "scene.xml"), optimize=False)
     assert len(scene.shapes()) == 1 and len(scene.emitters()) == 1
     assert not hasattr(scene.shapes()[0].bsdf(), "phong_parameters")
+
+
+def test_a_scenes_include_takes_the_scenes_defaults_and_only_materials_are_named(tmp_path):
+    """An included file may use a ``$name`` whose ``<default>`` the including scene gives, as
+    Mitsuba reads it; the BSDF nested in a shape's twosided is the twosided's part, not a
+    material, and gets no id of its own. (The staging step of convert, without the fits.)"""
+    from phongvsphys.commands.convert import _phong_scene
+
+    phongvsphys.set_variant()
+    (tmp_path / "light.xml").write_text('<scene version="3.0.0"><emitter type="point"><point name="position" '
+                                        'value="0, 0, 3"/><rgb name="intensity" value="$power"/></emitter></scene>')
+    source = tmp_path / "scene.xml"
+    source.write_text("""<scene version="3.0.0"><default name="power" value="7"/>
+        <include filename="light.xml"/>
+        <shape type="sphere"><bsdf type="twosided"><bsdf type="phong"/></bsdf></shape>
+        <shape type="rectangle"><bsdf type="phong"/></shape></scene>""")
+    staging = tmp_path / "staging"
+    staging.mkdir()
+    notes, ids = _phong_scene(source, staging)
+    assert notes == ["2 inline BSDF(s) named twosided_1, phong_1 (materials are converted by id)"] and ids == {}
+    scene = mi.load_file(str(staging / "source.xml"))
+    assert len(scene.emitters()) == 1
+    assert "7" in (staging / "source.xml").read_text().split("intensity", 1)[1][:40]

@@ -140,7 +140,10 @@ def test_physical_matches_mitsuba_direct_for_delta_lights(tmp_path, kind):
 
 @pytest.mark.parametrize("texture", [
     {"type": "checkerboard", "color0": {"type": "rgb", "value": [0.8, 0.2, 0.1]},
-     "color1": {"type": "rgb", "value": [0.1, 0.3, 0.7]}, "to_uv": "scale"},
+     "color1": {"type": "rgb", "value": [0.1, 0.3, 0.7]}, "to_uv": 4},
+    # Black squares: a textured material is never left out as black, whatever its mean.
+    {"type": "checkerboard", "color0": {"type": "rgb", "value": [0.0, 0.0, 0.0]},
+     "color1": {"type": "rgb", "value": [0.2, 0.5, 0.9]}, "to_uv": 4},
     {"type": "bitmap", "filter_type": "nearest", "raw": False}])
 def test_a_textured_diffuse_bsdf_is_lambert_with_its_texture(texture):
     """Mitsuba's own scenes put a checkerboard ``diffuse`` under everything (17 of 35 of
@@ -151,7 +154,7 @@ def test_a_textured_diffuse_bsdf_is_lambert_with_its_texture(texture):
     from phongvsphys.hack import render_hack
 
     if texture["type"] == "checkerboard":
-        texture = dict(texture, to_uv=mi.ScalarTransform4f().scale([4, 4, 1]))
+        texture = dict(texture, to_uv=mi.ScalarTransform4f().scale([texture["to_uv"], texture["to_uv"], 1]))
     else:
         pixels = np.random.default_rng(2).uniform(0.05, 0.95, (8, 8, 3)).astype(np.float32)
         texture = dict(texture, bitmap=mi.Bitmap(pixels))
@@ -165,10 +168,38 @@ def test_a_textured_diffuse_bsdf_is_lambert_with_its_texture(texture):
     reference = np.asarray(mi.render(scene, spp=4, seed=1))
     image = render_hack(scene, convention="physical", shadows=True, spp=4, seed=1)
     lit = _lit(reference)
-    assert lit.mean() > 0.8  # the plane fills most of the frame
+    assert lit.mean() > 0.4  # the plane fills most of the frame (half of it black squares at most)
     assert _relative_l1(image, reference, lit) < 1e-4
-    # The texture, not its mean: the image has the texture's contrast.
-    assert np.ptp(reference[lit][:, 2] / reference[lit].sum(axis=-1)) > 0.3
+    # The texture, not its mean: the image has the texture's contrast (its hue, or black squares).
+    hue_contrast = np.ptp(reference[lit][:, 2] / reference[lit].sum(axis=-1))
+    assert hue_contrast > 0.3 or lit.mean() < 0.7
+
+
+def test_a_diffuse_bsdf_of_vertex_colours_is_shaded_though_its_uv_mean_is_black():
+    """A ``mesh_attribute`` reflectance (vertex colours) has no value away from its mesh's
+    interactions, so the texture's nominal mean reads black; the material is textured, so the
+    hack shades it per ray all the same, as Mitsuba's ``direct`` does."""
+    import mitsuba as mi
+    from phongvsphys.hack import render_hack
+
+    props = mi.Properties()
+    props["bsdf"] = mi.load_dict({"type": "diffuse", "reflectance": {"type": "mesh_attribute", "name": "vertex_color"}})
+    mesh = mi.Mesh("quad", 4, 2, props)
+    params = mi.traverse(mesh)
+    params["vertex_positions"] = mi.Float(np.array([-1, -1, 0, 1, -1, 0, 1, 1, 0, -1, 1, 0], np.float32))
+    params["faces"] = mi.UInt32(np.array([0, 1, 2, 0, 2, 3], np.uint32))
+    mesh.add_attribute("vertex_color", 3, mi.Float(np.array([1, 0, 0, 0, 1, 0, 0, 0, 1, 1, 1, 0], np.float32)))
+    params.update()
+    scene = mi.load_dict({
+        "type": "scene", "integrator": {"type": "direct"},
+        "sensor": {"type": "perspective", "fov": 40,
+                   "to_world": mi.ScalarTransform4f().look_at([0, 0, 3], [0, 0, 0], [0, 1, 0]),
+                   "film": {"type": "hdrfilm", "width": 16, "height": 16, "rfilter": {"type": "box"}}},
+        "quad": mesh, "light": {"type": "point", "position": [0.3, 0.2, 2.0], "intensity": {"type": "rgb", "value": 4.0}}})
+    reference = np.asarray(mi.render(scene, spp=4, seed=1))
+    image = render_hack(scene, convention="physical", shadows=True, spp=4, seed=1)
+    lit = _lit(reference)
+    assert lit.mean() > 0.5 and _relative_l1(image, reference, lit) < 1e-4
 
 
 def _direct_reference(scene, spp, seed, passes):

@@ -443,3 +443,22 @@ def test_a_view_that_sees_no_face_from_its_front_is_said_with_the_view_that_does
     wall = write(tmp_path, "wall.obj", "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nf 1 2 3 4\n")  # normal +z
     status, _, err = run(["import", wall, "-o", tmp_path / "second", "--size", "24x16", "--spp", "4"], capsys)
     assert status == 0 and "sees a face from its front" not in err
+
+
+def test_a_map_is_multiplied_by_its_clamped_value(tmp_path, capsys):
+    """``Kd 2 2 2`` with a ``map_Kd``: the texture is the map times the clamped Kd (1), so that
+    no texel reflects more than arrives and the notes agree with the file written."""
+    mi.Bitmap(np.full((4, 4, 3), 255, dtype=np.uint8)).write(str(tmp_path / "white.png"))
+    write(tmp_path, "m.mtl", "newmtl a\nKd 2 2 2\nmap_Kd white.png\nKa 20 20 20\nmap_Ka white.png\n")
+    obj = write(tmp_path, "m.obj", "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\n"
+                                   "usemtl a\nf 1/1 2/2 3/3\n")
+    out, notes = imported(tmp_path, obj, capsys)
+    params = mi.traverse(mi.load_file(str(out / "scene.xml")).shapes()[0].bsdf())
+    textured = [name for name in params.keys() if name.endswith(".data")]
+    assert textured
+    for name in textured:
+        data = np.array(params[name])
+        peak = float(data.max()) / (255.0 if data.dtype == np.uint8 else 1.0)  # a PNG copied as it is: 8-bit
+        assert peak <= 1.0 + 1e-6
+    assert not any("multiplied by its Kd 2" in n or "multiplied by its Ka 20" in n for n in notes)
+    assert sum("clamped to 1 1 1" in n for n in notes) == 2

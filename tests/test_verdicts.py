@@ -253,3 +253,19 @@ def test_shared_bootstrap_weights_keep_each_intervals_spread_and_tie_estimates_b
     smaller = verdicts.Blocks.of(np.ones((32, 32), bool))
     with pytest.raises(ValueError, match="grid"):
         verdicts.replicate_deviations(terms_on(smaller), smaller, weights)
+
+
+def test_the_pixels_of_a_mask_need_an_image_of_its_size():
+    """``Blocks.pixels`` takes flat indices (a tenth of boolean indexing's time): an image of
+    another size would give other pixels without a word, so it is refused, as boolean
+    indexing refused it."""
+    from phongvsphys.verdicts import Blocks
+
+    mask = np.zeros((4, 6), dtype=bool)
+    mask[1:3, 2:5] = True
+    blocks = Blocks.of(mask)
+    image = np.arange(4 * 6 * 3, dtype=np.float32).reshape(4, 6, 3)
+    assert np.array_equal(blocks.pixels(image), image[mask])
+    assert np.array_equal(blocks.pixels(np.asfortranarray(image)), image[mask])
+    with pytest.raises(ValueError, match="for a mask of"):
+        blocks.pixels(image.reshape(6, 4, 3))

@@ -7,6 +7,7 @@ based scene the budget's reference renders, with a table of how far each roughne
 from __future__ import annotations
 
 import os
+import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Optional
@@ -16,15 +17,16 @@ import typer
 from ..errors import UserError, not_a_file
 
 
-def _offer_ni(source: Path, conversions) -> None:
+def _offer_ni(source: Path, conversions, material_ids: dict) -> None:
     """For an OBJ ``source``: put each MTL ``Ni`` beside the coat IOR its stand-in got (the
-    stand-ins take the coat's IOR from ``k_s``; ``Ni`` is what the artist wrote)."""
-    from ..legacy.obj_materials import xml_id
+    stand-ins take the coat's IOR from ``k_s``; ``Ni`` is what the artist wrote).
+    ``material_ids``: the import's MTL material name -> XML id."""
     from ..legacy.obj_mtl import read_obj
 
     if source.suffix.lower() != ".obj":
         return
-    written = {xml_id(name): m.ni for name, m in read_obj(source).materials.items() if m.ni is not None}
+    written = {material_ids[name]: m.ni for name, m in read_obj(source).materials.items()
+               if m.ni is not None and name in material_ids}
     for conversion in conversions:
         ni = written.get(conversion.id)
         if ni is not None and "int_ior" in conversion.bsdf:
@@ -34,25 +36,33 @@ def _offer_ni(source: Path, conversions) -> None:
             conversion.notes.append(f"the MTL's Ni {ni:g}: the {conversion.kind} stand-in has no IOR to take it")
 
 
-def _phong_scene(source: Path, staging: Path) -> list[str]:
+def _phong_scene(source: Path, staging: Path) -> tuple[list[str], dict]:
     """Write ``staging/source.xml``: the OBJ ``source`` imported, or the Mitsuba 3 scene ``source``
-    with its file names made right for the new folder. Returns the import's notes."""
+    with its file names made right for the new folder. Returns the import's notes and its
+    MTL material name -> XML id (both empty for a scene)."""
     from ..legacy.obj_import import import_obj
     from ..legacy.upgrade import _inline_includes, _read_xml, _relocate_paths
 
     if source.suffix.lower() == ".obj":
         result = import_obj(source, staging)
         os.replace(result.scene, staging / "source.xml")
-        return result.notes
-    root = _read_xml(source, "the scene")
-    # Its file names, search paths and includes made right for the staging folder (the
-    # included files inlined, themselves relocated), as upgrade writes a scene elsewhere.
-    _relocate_paths(root, source.resolve().parent, staging)
-    _inline_includes(root, source.resolve().parent, staging, str(source))
-    # Materials are converted by id: an inline BSDF (0.x scenes and upgrade's output hold
-    # them) gets one of its own, unique in the scene.
+        return result.notes, result.material_ids
+    try:
+        root = _read_xml(source, "the scene")
+        # Its file names, search paths and includes made right for the staging folder (the
+        # included files inlined, themselves relocated, their $names from the scene's
+        # <default>s), as upgrade writes a scene elsewhere.
+        _relocate_paths(root, source.resolve().parent, staging)
+        defaults = {d.get("name"): d.get("value") for d in root.findall("default") if d.get("name")}
+        _inline_includes(root, source.resolve().parent, staging, str(source), parameters=defaults)
+    except UserError as exc:  # the shared reader's messages begin with its own command's name
+        raise UserError(re.sub(r"^upgrade: ", "convert: ", str(exc))) from None
+    # Materials are converted by id: an inline BSDF of a shape or of the scene (0.x scenes and
+    # upgrade's output hold them) gets one of its own, unique in the scene; BSDFs nested in
+    # those (a twosided's) are its parts, not materials.
     taken, named = {e.get("id") for e in root.iter() if e.get("id")}, []
-    for element in root.iter("bsdf"):
+    for element in [child for parent in root.iter() if parent.tag in ("scene", "shape")
+                    for child in parent if child.tag == "bsdf"]:
         if not element.get("id"):
             ident, count = element.get("type", "bsdf"), 1
             while f"{ident}_{count}" in taken:
@@ -61,7 +71,8 @@ def _phong_scene(source: Path, staging: Path) -> list[str]:
             taken.add(f"{ident}_{count}")
             named.append(f"{ident}_{count}")
     (staging / "source.xml").write_text(ET.tostring(root, encoding="unicode"), encoding="utf-8")
-    return [f"{len(named)} inline BSDF(s) named {', '.join(named)} (materials are converted by id)"] if named else []
+    return ([f"{len(named)} inline BSDF(s) named {', '.join(named)} (materials are converted by id)"]
+            if named else []), {}
 
 
 def run_convert(source: Path, out: Path, to: str = "physical", quick: bool = False, variant: str | None = None,
@@ -87,7 +98,8 @@ def run_convert(source: Path, out: Path, to: str = "physical", quick: bool = Fal
     probe = (24, 4) if quick else (64, 16)
     with staged_folder(out, "convert", sources=[source]) as staging:
         staging = Path(staging)
-        for line in _phong_scene(source, staging):
+        notes, material_ids = _phong_scene(source, staging)
+        for line in notes:
             report(f"convert: {line}")
         try:
             scene = mi.load_file(str(staging / "source.xml"), optimize=False)
@@ -113,12 +125,15 @@ def run_convert(source: Path, out: Path, to: str = "physical", quick: bool = Fal
                     conversions.append(convert.phong_conversion(ident, bsdf, grid))
                 except ValueError as exc:  # a BSDF with no Phong stand-in (textured, anisotropic): kept as it is
                     report(f"convert: {ident} kept as it is: {exc}")
-        _offer_ni(source, conversions)
+        _offer_ni(source, conversions, material_ids)
         (staging / "scene.xml").write_text(convert.physical_scene(staging / "source.xml", conversions), encoding="utf-8")
         try:
             mi.load_file(str(staging / "scene.xml"), optimize=False)
         except Exception as exc:  # a bug if it happens: say so in one line, keep DIR as it was
-            raise UserError(f"convert: the physical scene does not load: {str(exc).strip().splitlines()[-1]}") from None
+            from ..legacy.upgrade import last_line
+
+            raise UserError(f"convert: the physical scene does not load: "
+                            f"{last_line(exc, str(staging / 'scene.xml'), str(out / 'scene.xml'))}") from None
         convert.write_outputs(staging, conversions, source.name)
     for conversion in conversions:
         echo(conversion.sentence)

@@ -84,7 +84,7 @@ def _view_note(scene, cameras: dict, view: str) -> str | None:
     return (f"camera: the {view} view sees a face from its front in {100 * shares[view]:.1f}% of its pixels (the rest "
             f"background, faces edge-on or from behind, where one-sided materials are black)"
             + (f"; the {best} view in {100 * shares[best]:.0f}%: --view {best}" if shares[best] >= SEEN_FROM_FRONT_MIN
-               else "; no view sees more"))
+               else f"; no view sees {100 * SEEN_FROM_FRONT_MIN:g}% or more"))
 
 
 def register(app: typer.Typer) -> None:

@@ -59,6 +59,7 @@ class ImportResult:
     parts: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
     cameras: dict = field(default_factory=dict)  # view -> (origin, target, up) of each view's framing
+    material_ids: dict = field(default_factory=dict)  # MTL material name -> its XML id
 
 
 def _part_mesh(model, part, path: Path, name: str) -> list[str]:
@@ -281,6 +282,7 @@ def import_obj(obj: Path, out: Path, view: str = "front", lobe: str | None = Non
             elif part.material is None:
                 result.notes.append("faces before any usemtl: the default material (diffuse 0.8 grey)")
             materials[name] = phong_material(known, name, lobe, out, unique(xml_id(name)))
+            result.material_ids[name] = materials[name].id
             if materials[name].id != name:
                 result.notes.append(f"material {name!r}: XML id {materials[name].id!r} (ids take letters, digits, "
                                     f"_ and -, and are unique in the scene)")
@@ -305,7 +307,7 @@ def import_obj(obj: Path, out: Path, view: str = "front", lobe: str | None = Non
 
 
 #: Bump when what :func:`import_obj` writes changes: cached imports of older versions are not reused.
-CACHE_VERSION = "1"
+CACHE_VERSION = "2"  # 2: unique ids, clamped reflectances, map options skipped
 
 
 def _fingerprint(obj: Path) -> str:

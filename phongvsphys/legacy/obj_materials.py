@@ -145,11 +145,14 @@ def phong_material(material: MtlMaterial | None, name: str, lobe: str | None, ou
     if ns is not None:
         params["exponent"] = ("float", ns)
     params["lobe"] = ("string", lobe or "blinn")
-    if material.ka is not None:
-        params["ambient_reflectance"] = ("rgb", tuple(_reflectance(material.ka, "Ka", where, notes)))
-    maps = {"map_Kd": ("diffuse_reflectance" if illum != 0 else None, material.kd, True),
-            "map_Ks": ("specular_reflectance", material.ks, True),
-            "map_Ka": ("ambient_reflectance", material.ka, True),
+    ka = _reflectance(material.ka, "Ka", where, notes)
+    if ka is not None:
+        params["ambient_reflectance"] = ("rgb", tuple(ka))
+    # Each map times its statement's value as clamped (illum 0's Kd, a radiance, as written).
+    maps = {"map_Kd": ("diffuse_reflectance" if illum != 0 else None, material.kd if illum == 0 else
+                       (kd if material.kd is not None else None), True),
+            "map_Ks": ("specular_reflectance", ks if material.ks is not None else None, True),
+            "map_Ka": ("ambient_reflectance", ka, True),
             "map_Ns": ("exponent", None if ns is None else (ns,) * 3, False),
             "map_Ke": (None, material.ke, True)}
     for statement, (texture, source_map) in ((k, material.maps[k]) for k in maps if k in material.maps):

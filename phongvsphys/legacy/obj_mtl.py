@@ -40,8 +40,9 @@ NOTED_STATEMENTS = ("Pr", "Pm", "Ps", "Pc", "Pcr", "aniso", "anisor", "Tf", "sha
 
 #: Texture options and how many arguments each takes at most (MTL spec, "Options for texture map statements").
 _MAP_OPTIONS = {"-blendu": 1, "-blendv": 1, "-bm": 1, "-boost": 1, "-cc": 1, "-clamp": 1, "-imfchan": 1,
-                "-mm": 2, "-o": 3, "-s": 3, "-t": 3, "-texres": 1, "-type": 1}
-_WORD_OPTIONS = ("-blendu", "-blendv", "-cc", "-clamp", "-imfchan", "-type")
+                "-mm": 2, "-o": 3, "-s": 3, "-t": 3, "-texres": 1, "-type": 1,
+                "-colorspace": 1}  # not the spec's: tinyobjloader reads it (colorspace-issue-184.mtl)
+_WORD_OPTIONS = ("-blendu", "-blendv", "-cc", "-clamp", "-imfchan", "-type", "-colorspace")
 
 
 @dataclass
@@ -156,14 +157,13 @@ def _is_number(word: str) -> bool:
 
 def _map_file(words, where: str, statement: str) -> tuple[str, list[str]]:
     """The file name of a ``map_*`` statement, what follows its options (:data:`_MAP_OPTIONS`),
-    and those options as written. An option the spec does not name (``-colorspace sRGB``, which
-    tinyobjloader reads) is taken with one argument word."""
+    and those options as written."""
     position, options = 0, []
-    while position < len(words) - 1 and words[position].startswith("-") and not _is_number(words[position]):
+    while position < len(words) - 1 and words[position] in _MAP_OPTIONS:
         option, start = words[position], position
         position += 1
-        if option in _WORD_OPTIONS or option not in _MAP_OPTIONS:  # on / off, a channel, a name: one word
-            position += 1 if position < len(words) - 1 else 0
+        if option in _WORD_OPTIONS:  # on / off, a channel, a name: one word
+            position += 1
         else:
             taken = 0
             while taken < _MAP_OPTIONS[option] and position < len(words) - 1 and _is_number(words[position]):

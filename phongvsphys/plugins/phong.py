@@ -251,7 +251,8 @@ def make_phong_bsdf_class():
             peak = self._peak_reflectance(kd_max, ks_max)
             scale = model.energy_scale(peak, self.m_ensure_energy)
             if scale != 1.0:
-                message = (f"phong: max(k_d + k_s) = {peak:.4g} > 1 violates energy conservation; "
+                message = (f"phong{' ' + repr(self.id()) if self.id() else ''}: max(k_d + k_s) = {peak:.4g} > 1 "
+                           f"violates energy conservation; "
                            f"scaling both by {scale:.4g} (set ensure_energy_conservation=false to keep them)")
                 # Once per process and message: a tool loads one scene many times (a budget's
                 # renderers, convert's fits), and each load made a new instance that warned again.

@@ -63,12 +63,12 @@ class LectureRenderer:
         return self._materials[key]
 
     def _groups(self, convention) -> list:
-        """(material, textures, shape indices) of the shapes that are shaded together: those
-        that share a material and its textures; black ones are left out."""
+        """(material, textures, shape indices) of the shapes shaded together (a material and its
+        textures); black ones are left out, never a textured one (its colours are per ray)."""
         materials, textures = self.materials(convention)
         groups: dict = {}
         for i, (material, shape_textures) in enumerate(zip(materials, textures)):
-            if not _is_black(material):
+            if shape_textures or not _is_black(material):
                 key = (material, tuple((k, id(v)) for k, v in sorted(shape_textures.items())))
                 groups.setdefault(key, (material, shape_textures, []))[2].append(i)
         return list(groups.values())
@@ -133,11 +133,9 @@ class LectureRenderer:
         return image.reshape(gb.height, gb.width, 3)
 
 
-    #: Shading lanes (rays x combinations) per launch of :meth:`render_combinations`, at most:
-    #: it bounds the memory of a launch (the kernel's intermediates).
-    #: Measured on 32 Shapley combinations of the Cornell box at 256 x 256 x 16 rays (2 cores),
-    #: when each lane traced its own shadow rays: 2^22 lanes 15.5 s and 560 MB above the
-    #: G-buffer, 2^20 lanes 12.4 s and 190 MB.
+    #: Shading lanes (rays x combinations) per launch of :meth:`render_combinations`, at most: it
+    #: bounds a launch's memory. 32 Shapley combinations of the Cornell box at 256 x 256 x 16 rays
+    #: (2 cores, each lane tracing its own shadow rays): 2^22 lanes 15.5 s, 560 MB; 2^20 12.4 s, 190 MB.
     MAX_LANES = 1 << 20
 
     def render_combinations(self, combinations, monte_carlo: bool = True, trace_once: bool = True) -> list:
@@ -169,10 +167,12 @@ class LectureRenderer:
             keys = [frozenset(c.on()) & reads for c in combinations]
             distinct = list(dict.fromkeys(keys))
             parts.append((self._render_part(part, distinct, monte_carlo, trace_once), [distinct.index(k) for k in keys]))
-        # Summed in place onto a part with a row per combination (the lights'): 128 images at
-        # 256 x 256 are 100 MB, and a copy per part costs fresh pages. Two parts commute exactly.
+        # Summed in place onto a part with a row per combination (the lights'): 128 images at 256 x
+        # 256 are 100 MB, a copy costs fresh pages. Two parts commute exactly; more keep their order.
         identity = list(range(len(combinations)))
-        first, *others = sorted(parts, key=lambda part: part[1] != identity)
+        if len(parts) == 2 and parts[1][1] == identity != parts[0][1]:
+            parts.reverse()
+        first, *others = parts
         images = first[0] if first[1] == identity else first[0][first[1]]
         for rendered, rows in others:
             for combination, row in enumerate(rows):

@@ -242,9 +242,8 @@ class DiffuseReflectance:
     Parameter ``bsdf``: a loaded ``diffuse`` BSDF whose ``reflectance`` is a texture (a bitmap,
     a checkerboard, a mesh attribute)."""
 
-    #: Stratified UVs over which :meth:`mean` averages the reflectance (a mesh attribute,
-    #: which no UV reaches, averages to its value at the first vertex).
-    MEAN_SAMPLES = 256
+    #: Jittered strata of the unit UV square over which :meth:`mean` averages the reflectance.
+    MEAN_SAMPLES = 4096
 
     def __init__(self, bsdf):
         self.bsdf = bsdf
@@ -253,12 +252,16 @@ class DiffuseReflectance:
         return self.bsdf.eval_diffuse_reflectance(si)
 
     def mean(self):
+        """The reflectance's mean over the unit UV square (fixed jittered strata): the
+        material's nominal colour only, as a phong texture's mean is; the hack evaluates the
+        texture per ray. A mesh attribute, which needs the mesh's own interactions, reads 0."""
         import drjit as dr
         import mitsuba as mi
 
         side = int(math.isqrt(self.MEAN_SAMPLES))
-        u = (np.arange(side * side) % side + 0.5) / side
-        v = (np.arange(side * side) // side + 0.5) / side
+        jitter = np.random.default_rng(0).random((2, side * side))
+        u = (np.arange(side * side) % side + jitter[0]) / side
+        v = (np.arange(side * side) // side + jitter[1]) / side
         si = dr.zeros(mi.SurfaceInteraction3f, side * side)
         si.uv = mi.Point2f(u.astype(np.float32), v.astype(np.float32))
         si.wi = mi.Vector3f(0.0, 0.0, 1.0)
