@@ -197,3 +197,29 @@ def test_a_scenes_include_takes_the_scenes_defaults_and_only_materials_are_named
     scene = mi.load_file(str(staging / "source.xml"))
     assert len(scene.emitters()) == 1
     assert "7" in (staging / "source.xml").read_text().split("intensity", 1)[1][:40]
+
+
+def test_each_mtl_ni_goes_to_its_own_material_under_the_imports_ids(tmp_path):
+    """Materials named ``light`` (the importer's light takes that id) or ``Mat A`` and ``Mat_A``
+    (one id once cleaned up) get unique ids: each MTL ``Ni`` note must follow its material's
+    id as the import made it, not a second copy of the naming rule."""
+    from types import SimpleNamespace
+
+    from phongvsphys.commands.convert import _offer_ni
+    from phongvsphys.legacy.obj_import import import_obj
+
+    phongvsphys.set_variant()
+    (tmp_path / "m.mtl").write_text("newmtl light\nKd 0.5 0.5 0.5\nKs 0.04 0.04 0.04\nNi 1.3\n"
+                                    "newmtl Mat A\nKd 0.5 0.1 0.1\nKs 0.04 0.04 0.04\nNi 1.4\n"
+                                    "newmtl Mat_A\nKd 0.1 0.5 0.1\nKs 0.04 0.04 0.04\nNi 1.6\n")
+    faces = "".join(f"usemtl {m}\nf {3 * k + 1} {3 * k + 2} {3 * k + 3}\n" for k, m in enumerate(("light", "Mat A", "Mat_A")))
+    obj = tmp_path / "m.obj"
+    obj.write_text("mtllib m.mtl\n" + "".join(f"v {k} 0 0\nv {k + 1} 0 0\nv {k} 1 0\n" for k in range(3)) + faces)
+    out = tmp_path / "out"
+    out.mkdir()
+    ids = import_obj(obj, out).material_ids
+    assert ids == {"light": "light_", "Mat A": "Mat_A", "Mat_A": "Mat_A_"}
+    conversions = [SimpleNamespace(id=i, bsdf={"int_ior": 1.5}, notes=[], kind="roughplastic") for i in ids.values()]
+    _offer_ni(obj, conversions, ids)
+    said = {c.id: c.notes for c in conversions}
+    assert "Ni 1.3" in said["light_"][0] and "Ni 1.4" in said["Mat_A"][0] and "Ni 1.6" in said["Mat_A_"][0]
