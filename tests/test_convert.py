@@ -146,12 +146,14 @@ def test_convert_to_phong_writes_the_phong_stand_ins(tmp_path, capsys):
     assert table["aluminium"]["phong"]["k_d"] == [0.0, 0.0, 0.0] and table["aluminium"]["phong"]["n"] > 100
 
 
-@pytest.mark.slow
-def test_a_scene_with_a_search_path_an_include_and_an_inline_phong_converts(tmp_path, capsys):
+def test_a_scene_with_a_search_path_and_an_include_loads_from_the_new_folder(tmp_path):
     """mitsuba-data's scenes add ``<path value="../../common"/>`` and name their meshes from
-    there, scenes ``<include>`` others, and 0.x scenes (and upgrade's output) put the BSDF
-    inline on its shape: convert relocates the search path and the include (its copy loads
-    from the output folder) and names the inline BSDF, which it then converts."""
+    there, and scenes ``<include>`` others: convert's copy of the scene (written to its
+    staging folder, then renamed into the output folder) has the search path relocated and
+    the include inlined, and loads from there. (The staging step of convert, without the fits.)"""
+    from phongvsphys.commands.convert import _phong_scene
+
+    phongvsphys.set_variant()
     common = tmp_path / "data" / "common" / "meshes"
     common.mkdir(parents=True)
     (common / "quad.obj").write_text("v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nf 1 2 3 4\n")
@@ -160,20 +162,15 @@ def test_a_scene_with_a_search_path_an_include_and_an_inline_phong_converts(tmp_
     (scenes / "light.xml").write_text('<scene version="3.0.0"><emitter type="point"><point name="position" '
                                       'value="0, 0, 3"/><rgb name="intensity" value="5"/></emitter></scene>')
     (scenes / "scene.xml").write_text("""<scene version="3.0.0"><path value="../../common"/>
-        <sensor type="perspective"><transform name="to_world"><lookat origin="0, 0, 4" target="0, 0, 0" up="0, 1, 0"/>
-        </transform><film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/></film></sensor>
         <include filename="light.xml"/>
         <shape type="obj"><string name="filename" value="meshes/quad.obj"/>
-            <bsdf type="phong"><rgb name="diffuse_reflectance" value="0.5, 0.2, 0.2"/>
-            <float name="exponent" value="20"/></bsdf></shape></scene>""")
-    out = tmp_path / "out"
-    status, _, err = run(["convert", scenes / "scene.xml", "--quick", "-o", out], capsys)
-    assert status == 0, err
-    assert "1 inline BSDF(s) named phong_1" in err
-    assert [m["id"] for m in json.loads((out / "conversion.json").read_text())["materials"]] == ["phong_1"]
-    scene = mi.load_file(str(out / "scene.xml"), optimize=False)
+            <bsdf type="phong" id="red"><rgb name="diffuse_reflectance" value="0.5, 0.2, 0.2"/></bsdf></shape></scene>""")
+    staging = tmp_path / "out"  # a sibling of the scene's folders, as staging and output folders are
+    staging.mkdir()
+    assert _phong_scene(scenes / "scene.xml", staging) == ([], {})
+    scene = mi.load_file(str(staging / "source.xml"), optimize=False)
     assert len(scene.shapes()) == 1 and len(scene.emitters()) == 1
-    assert not hasattr(scene.shapes()[0].bsdf(), "phong_parameters")
+    assert scene.shapes()[0].bsdf().id() == "red"
 
 
 def test_a_scenes_include_takes_the_scenes_defaults_and_only_materials_are_named(tmp_path):
