@@ -790,3 +790,20 @@ def test_shadow_rays_from_the_terminator_never_hit_their_own_sphere(light_kind):
     assert lit.sum() > 0.9 * count and np.quantile(n_dot_l[lit], 0.1) < 3e-3
     visible = np.asarray(make_visibility(scene)(si.p, to_light, distance, normals=si.n))
     assert visible[lit].all(), f"{(~visible[lit]).sum()} of {lit.sum()} lit terminator points shadow themselves"
+
+
+def test_shapes_that_share_a_textured_diffuse_bsdf_are_shaded_together():
+    """Each shape's material is read once per BSDF, so two shapes of one textured ``diffuse``
+    share its texture object and one group (one kernel per launch), as phong ones do."""
+    import mitsuba as mi
+    from phongvsphys.render.lecture import LectureRenderer
+
+    scene = mi.load_dict({
+        "type": "scene",
+        "sensor": {"type": "perspective", "to_world": mi.ScalarTransform4f().look_at([0, 0, 3], [0, 0, 0], [0, 1, 0]),
+                   "film": {"type": "hdrfilm", "width": 8, "height": 8}},
+        "floor": {"type": "diffuse", "reflectance": {"type": "checkerboard"}},
+        "a": {"type": "rectangle", "bsdf": {"type": "ref", "id": "floor"}},
+        "b": {"type": "sphere", "radius": 0.3, "bsdf": {"type": "ref", "id": "floor"}},
+        "light": {"type": "point", "position": [0, 0, 2]}})
+    assert [shapes for _, _, shapes in LectureRenderer(scene)._groups("physical")] == [[0, 1]]

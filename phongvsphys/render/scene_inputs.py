@@ -339,9 +339,13 @@ def materials_from_scene(scene, convention="lecture", with_textures: bool = Fals
     """
     normalising = convention == "physical" or (isinstance(convention, Factors)
                                                and (convention.normalised_lobe or convention.traced))
-    materials, textures = [], []
+    materials, textures, made = [], [], {}
     for shape in scene.shapes():
-        material, normalized, shape_textures = material_from_bsdf(shape.bsdf(), _name(shape))
+        bsdf = shape.bsdf()
+        # Once per BSDF: shapes that share one share its textures, so they are shaded together.
+        if id(bsdf) not in made:
+            made[id(bsdf)] = (bsdf, material_from_bsdf(bsdf, _name(shape)))  # the BSDF kept: its id stays its own
+        material, normalized, shape_textures = made[id(bsdf)][1]
         if normalising and not normalized:
             raise ValueError(f"shape '{_name(shape)}': its phong BSDF has normalized=false, which the "
                              f"physical convention (normalised lobe) cannot reproduce")
