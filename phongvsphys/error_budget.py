@@ -291,8 +291,11 @@ def budget(scene, width: int | None = None, height: int | None = None, spp: int 
     masks = masks_of(fixed)
     if not masks.objects.any():
         # Every figure is a mean over the object pixels: without one there is nothing to compare.
+        from .legacy.obj_import import VIEW_NOTE_MARK
+
+        hint = next((f"; {note}" for note in prepared.notes if VIEW_NOTE_MARK in note), "")  # an imported OBJ's
         raise ValueError(f"no object of {source.label} is visible from its camera (every pixel is background "
-                         f"or an emitter): nothing to compare")
+                         f"or an emitter): nothing to compare{hint}")
     # One white for every figure (below), from the fixed seed's full hack: render_combinations' images
     # do not depend on which combinations share a launch, so at the default it is the chain's last image.
     full_fixed = None if fixed is first else fixed.render_combinations([HACK_STEPS[1:]])[0]

@@ -438,8 +438,16 @@ def test_a_view_that_sees_no_face_from_its_front_is_said_with_the_view_that_does
     _, notes = imported(tmp_path, floor, capsys)
     [note] = [n for n in notes if "sees a face from its front" in n]
     assert note.startswith("camera: the front view sees a face from its front in 0.0% of its pixels")
-    assert note.endswith("--view top")
+    assert note.endswith("(phongvsphys import --view top)")
     assert "its front" in (tmp_path / "imported" / "notes.txt").read_text()
+    # An OBJ given to report, render or sweep is imported on the fly: its notes say it too.
+    from phongvsphys.legacy.obj_import import imported_scene
+
+    _, on_the_fly = imported_scene(floor)
+    assert any("sees a face from its front in 0.0%" in n and n.endswith("--view top)") for n in on_the_fly)
+    # Its budget sees no object, and says which view would.
+    with pytest.raises(ValueError, match=r"no object .* is visible.*phongvsphys import --view top"):
+        phongvsphys.budget(str(floor), size=16, spp=1)
     wall = write(tmp_path, "wall.obj", "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nf 1 2 3 4\n")  # normal +z
     status, _, err = run(["import", wall, "-o", tmp_path / "second", "--size", "24x16", "--spp", "4"], capsys)
     assert status == 0 and "sees a face from its front" not in err

@@ -52,39 +52,17 @@ def run_import(obj: Path, out: Path, view: str = "front", lobe: str | None = Non
     with staged_folder(out, "import", sources=[obj]) as staging:
         result = import_obj(obj, Path(staging), view=view, lobe=lobe, light=light, size=dims, spp=spp)
         try:
-            scene = mi.load_file(str(result.scene))
+            mi.load_file(str(result.scene))
         except Exception as exc:  # Mitsuba's reason, one line
             from ..legacy.upgrade import last_line
 
             raise UserError(f"import: the imported scene does not load in Mitsuba 3: "
                             f"{last_line(exc, str(staging), str(out))}") from None
-        seen = _view_note(scene, result.cameras, view)
-        if seen:
-            result.notes.append(seen)
-            with open(Path(staging) / "notes.txt", "a", encoding="utf-8") as notes:
-                notes.write(seen + "\n")
     for line in result.notes:
         report(f"import: {line}")
     echo(f"wrote {out / 'scene.xml'} ({len(result.parts)} shapes, "
          f"{sum(t for t, _ in result.parts.values())} triangles)")
     return result
-
-
-def _view_note(scene, cameras: dict, view: str) -> str | None:
-    """A note where the ``view`` camera sees (almost) no face from its front, naming the view
-    that sees most (tinyobjloader's Cornell box from the front: the outside of its back wall;
-    a floor plane at the camera's height: edge-on)."""
-    from ..legacy.obj_import import SEEN_FROM_FRONT_MIN, front_shares
-
-    shares = front_shares(scene, {view: cameras[view]})
-    if shares[view] >= SEEN_FROM_FRONT_MIN:
-        return None
-    shares.update(front_shares(scene, {other: c for other, c in cameras.items() if other != view}))
-    best = max(shares, key=shares.get)
-    return (f"camera: the {view} view sees a face from its front in {100 * shares[view]:.1f}% of its pixels (the rest "
-            f"background, faces edge-on or from behind, where one-sided materials are black)"
-            + (f"; the {best} view in {100 * shares[best]:.0f}%: --view {best}" if shares[best] >= SEEN_FROM_FRONT_MIN
-               else f"; no view sees {100 * SEEN_FROM_FRONT_MIN:g}% or more"))
 
 
 def register(app: typer.Typer) -> None:

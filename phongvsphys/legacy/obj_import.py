@@ -113,6 +113,8 @@ def _frame(positions: np.ndarray, view: str):
 
 #: Below this share of a view's pixels showing a face from its front, the import names a better view.
 SEEN_FROM_FRONT_MIN = 0.01
+#: What the note of :func:`view_note` says, for those who pass it on (the budget's "no object" error).
+VIEW_NOTE_MARK = "sees a face from its front"
 
 
 def front_shares(scene, cameras: dict, pixels: int = 32) -> dict:
@@ -302,12 +304,37 @@ def import_obj(obj: Path, out: Path, view: str = "front", lobe: str | None = Non
                                  f"Imported from {obj.name} by phongvsphys import: {len(shapes)} shapes, "
                                  f"{len(materials)} phong materials. The phong BSDF is phongvsphys's plugin: "
                                  f"call phongvsphys.set_variant() before mitsuba.load_file.")
+    seen = view_note(result.scene, result.cameras, view)
+    if seen:
+        result.notes.append(seen)
     (out / "notes.txt").write_text("".join(f"{line}\n" for line in result.notes), encoding="utf-8")
     return result
 
 
+def view_note(scene_path: Path, cameras: dict, view: str) -> str | None:
+    """A note where the ``view`` camera sees (almost) no face from its front (:func:`front_shares`),
+    naming the view that sees most (tinyobjloader's Cornell box from the front: the outside of
+    its back wall; a floor plane at the camera's height: edge-on); ``None`` where it sees
+    enough, or where the scene does not load (its caller says why)."""
+    import mitsuba as mi
+
+    try:
+        scene = mi.load_file(str(scene_path))
+    except Exception:  # the caller's own load reports it
+        return None
+    shares = front_shares(scene, {view: cameras[view]})
+    if shares[view] >= SEEN_FROM_FRONT_MIN:
+        return None
+    shares.update(front_shares(scene, {other: c for other, c in cameras.items() if other != view}))
+    best = max(shares, key=shares.get)
+    return (f"camera: the {view} view {VIEW_NOTE_MARK} in {100 * shares[view]:.1f}% of its pixels (the rest "
+            f"background, faces edge-on or from behind, where one-sided materials are black)"
+            + (f"; the {best} view in {100 * shares[best]:.0f}% (phongvsphys import --view {best})"
+               if shares[best] >= SEEN_FROM_FRONT_MIN else f"; no view sees {100 * SEEN_FROM_FRONT_MIN:g}% or more"))
+
+
 #: Bump when what :func:`import_obj` writes changes: cached imports of older versions are not reused.
-CACHE_VERSION = "2"  # 2: unique ids, clamped reflectances, map options skipped
+CACHE_VERSION = "3"  # 2: unique ids, clamped reflectances, map options skipped; 3: the view note
 
 
 def _fingerprint(obj: Path) -> str:
