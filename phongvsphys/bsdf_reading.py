@@ -45,7 +45,9 @@ def plugin_name(bsdf) -> str:
     class is ``PhongBSDF``. Unknown classes give their class name in lower case.
     """
     cls = bsdf.class_name()
-    if cls not in PLUGIN_NAMES and str(bsdf).startswith("PhongBSDF"):
+    # A Python plugin is its Python object (class_name() says only "BSDF"); its type, not its
+    # description: printing a BSDF evaluates its pending textures, a wait on any pending render.
+    if cls not in PLUGIN_NAMES and type(bsdf).__name__ == "PhongBSDF":
         return "phong"
     return PLUGIN_NAMES.get(cls, cls.lower())
 

@@ -197,6 +197,8 @@ def render_step(scene, step: str, width: int | None = None, height: int | None =
 #: of CIEDE2000: 16 x the object pixels x ~30 arrays); each batch is reduced to its block
 #: statistics before the next, so the Shapley figures hold no per-pixel terms of all 128.
 COALITION_BATCH = 16
+#: Bytes of those temporaries per object pixel (float64, ~30 arrays, a batch of coalitions).
+TERM_BYTES_PER_PIXEL = COALITION_BATCH * 30 * 8
 
 
 def _shapley(renderers, estimator: Estimator, masks: Masks) -> dict:
@@ -210,13 +212,20 @@ def _shapley(renderers, estimator: Estimator, masks: Masks) -> dict:
     """
     import drjit as dr
 
+    from .memory import room_for
+
     players = SHAPLEY_PLAYERS
     coalitions, _ = shapley_matrix(players)
     factor_sets = [[f for player in c for f in PLAYER_FACTORS.get(player, (player,))] for c in coalitions]
     images = []
     for renderer in renderers:
         images.append([estimator.pixels((image,))[0] for image in renderer.render_combinations(factor_sets)])
-        dr.flush_malloc_cache()  # the renders' buffers back to the system before NumPy's terms below
+        # Dr.Jit keeps the renders' freed buffers for the next render (the second seed's, the next
+        # scene's): memory handed back to the system and taken again is zeroed again, page by
+        # page, which cost 6-16 s of CPU per four report scenes on the 2-core VM (README,
+        # Benchmarks). Handed back only where NumPy's terms below might not fit beside them.
+        if not room_for(TERM_BYTES_PER_PIXEL * int(masks.objects.sum())):
+            dr.flush_malloc_cache()
     full_index = coalitions.index(frozenset(players))
     target = (images[0][full_index], images[1][full_index])
     full_mean = 0.5 * (target[0] + target[1])

@@ -59,3 +59,10 @@ def available_memory() -> int | None:
         pass
     figures = [f for f in figures if f is not None]
     return max(0, min(figures)) if figures else None
+
+
+def room_for(needed: int, margin: float = 2.0) -> bool:
+    """Whether this process can still allocate ``margin`` x ``needed`` bytes (:func:`available_memory`);
+    ``True`` when nothing says otherwise."""
+    room = available_memory()
+    return room is None or room >= margin * needed

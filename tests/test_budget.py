@@ -135,6 +135,31 @@ def test_same_seed_same_numbers_and_another_seed_other_noise():
     assert not np.array_equal(a.step("physical").image, c.step("physical").image)
 
 
+@pytest.mark.slow
+def test_drjits_freed_buffers_are_handed_back_only_where_memory_is_short(monkeypatch):
+    """Dr.Jit keeps freed buffers for the next render; taking memory again from the system
+    costs a fresh zeroing of every page. The budget hands them back (before its NumPy terms)
+    only where those terms might not fit beside them, and its figures do not depend on it."""
+    import drjit as dr
+
+    from phongvsphys import memory
+
+    path = SCENES[[os.path.basename(s) for s in SCENES].index("lecture_point.xml")]
+    flushes = []
+    real_flush = dr.flush_malloc_cache
+    monkeypatch.setattr(dr, "flush_malloc_cache", lambda: (flushes.append(1), real_flush())[1])
+    monkeypatch.setattr(memory, "available_memory", lambda: 64 << 30)
+    kept = phongvsphys.budget(path, size=16, spp=4, seed=3)
+    assert flushes == []
+    monkeypatch.setattr(memory, "available_memory", lambda: 1 << 10)  # 1 KiB left
+    handed_back = phongvsphys.budget(path, size=16, spp=4, seed=3)
+    assert len(flushes) == 2  # after each seed's Shapley renders
+    assert kept.as_dict()["chain"] == handed_back.as_dict()["chain"]
+    assert kept.shapley == handed_back.shapley
+    monkeypatch.setattr(memory, "available_memory", lambda: None)  # nothing says: keep them
+    assert memory.room_for(1 << 40)
+
+
 # ---- Validation at every shipped scene ----------------------------------------------------
 
 @pytest.mark.slow
