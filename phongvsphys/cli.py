@@ -8,14 +8,21 @@ missing file) prints one line ``phongvsphys: error: ...`` and exits with status 
 
 from __future__ import annotations
 
+import os
 import sys
 import warnings
 
-import typer
+# NumPy's OpenBLAS threads busy-wait after each call. The tool's BLAS work is 3 x 3 colour
+# matrices; on cores that Dr.Jit's kernels keep busy, the waiting threads take their time
+# (3-4.5 s of CPU per four report scenes on 2 cores). Read when NumPy loads, so set before any
+# command imports it (the report's helper process inherits it); a value of the user's is kept.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from .commands import COMMAND_MODULES
-from .errors import MAX_ERROR_CHARS, interrupt_in, one_line  # noqa: F401  (MAX_ERROR_CHARS: re-exported)
-from .versions import version_line
+import typer  # noqa: E402
+
+from .commands import COMMAND_MODULES  # noqa: E402
+from .errors import MAX_ERROR_CHARS, interrupt_in, one_line  # noqa: F401,E402  (MAX_ERROR_CHARS: re-exported)
+from .versions import version_line  # noqa: E402
 
 #: ``-h`` as well as ``--help``, on the app and (inherited through the context) every command.
 CONTEXT_SETTINGS = {"help_option_names": ["-h", "--help"]}
