@@ -199,6 +199,9 @@ def render_step(scene, step: str, width: int | None = None, height: int | None =
 COALITION_BATCH = 16
 #: Bytes of those temporaries per object pixel (float64, ~30 arrays, a batch of coalitions).
 TERM_BYTES_PER_PIXEL = COALITION_BATCH * 30 * 8
+#: Dr.Jit's freed buffers are kept for the next render while the process, with the Shapley
+#: terms, stays within this resident set (issue 16's 1.5 GB): beyond, they are handed back.
+KEEP_RESIDENT_BYTES = 1536 << 20
 
 
 def _shapley(renderers, estimator: Estimator, masks: Masks) -> dict:
@@ -212,19 +215,22 @@ def _shapley(renderers, estimator: Estimator, masks: Masks) -> dict:
     """
     import drjit as dr
 
-    from .memory import room_for
+    from .memory import resident_bytes, room_for
 
     players = SHAPLEY_PLAYERS
     coalitions, _ = shapley_matrix(players)
     factor_sets = [[f for player in c for f in PLAYER_FACTORS.get(player, (player,))] for c in coalitions]
     images = []
-    for renderer in renderers:
+    needed = TERM_BYTES_PER_PIXEL * int(masks.objects.sum())
+    for index, renderer in enumerate(renderers):
         images.append([estimator.pixels((image,))[0] for image in renderer.render_combinations(factor_sets)])
-        # Dr.Jit keeps the renders' freed buffers for the next render (the second seed's, the next
-        # scene's): memory handed back to the system and taken again is zeroed again, page by
-        # page, which cost 6-16 s of CPU per four report scenes on the 2-core VM (README,
-        # Benchmarks). Handed back only where NumPy's terms below might not fit beside them.
-        if not room_for(TERM_BYTES_PER_PIXEL * int(masks.objects.sum())):
+        # Dr.Jit keeps the renders' freed buffers for the next render (the second seed's, of the
+        # same sizes, and the next scene's): memory handed back to the system and taken again is
+        # zeroed again, page by page, which cost 6-12 s of CPU per four report scenes on the
+        # 2-core VM (README, Benchmarks). Handed back where NumPy's terms below might not fit
+        # beside them, and after the second seed where they would take the process beyond
+        # KEEP_RESIDENT_BYTES (buffers of other scenes' sizes pile up in the cache).
+        if not room_for(needed) or (index == 1 and (resident_bytes() or 0) + needed > KEEP_RESIDENT_BYTES):
             dr.flush_malloc_cache()
     full_index = coalitions.index(frozenset(players))
     target = (images[0][full_index], images[1][full_index])

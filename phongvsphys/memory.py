@@ -61,6 +61,11 @@ def available_memory() -> int | None:
     return max(0, min(figures)) if figures else None
 
 
+def resident_bytes() -> int | None:
+    """This process's resident set (``VmRSS``) in bytes, or ``None`` where ``/proc`` does not say."""
+    return _kib_field("/proc/self/status", "VmRSS")
+
+
 def room_for(needed: int, margin: float = 2.0) -> bool:
     """Whether this process can still allocate ``margin`` x ``needed`` bytes (:func:`available_memory`);
     ``True`` when nothing says otherwise."""

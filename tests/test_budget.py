@@ -139,7 +139,8 @@ def test_same_seed_same_numbers_and_another_seed_other_noise():
 def test_drjits_freed_buffers_are_handed_back_only_where_memory_is_short(monkeypatch):
     """Dr.Jit keeps freed buffers for the next render; taking memory again from the system
     costs a fresh zeroing of every page. The budget hands them back (before its NumPy terms)
-    only where those terms might not fit beside them, and its figures do not depend on it."""
+    only where those terms might not fit beside them or the process would grow beyond 1.5 GB,
+    and its figures do not depend on it."""
     import drjit as dr
 
     from phongvsphys import memory
@@ -149,6 +150,7 @@ def test_drjits_freed_buffers_are_handed_back_only_where_memory_is_short(monkeyp
     real_flush = dr.flush_malloc_cache
     monkeypatch.setattr(dr, "flush_malloc_cache", lambda: (flushes.append(1), real_flush())[1])
     monkeypatch.setattr(memory, "available_memory", lambda: 64 << 30)
+    monkeypatch.setattr(memory, "resident_bytes", lambda: 200 << 20)
     kept = phongvsphys.budget(path, size=16, spp=4, seed=3)
     assert flushes == []
     monkeypatch.setattr(memory, "available_memory", lambda: 1 << 10)  # 1 KiB left
@@ -156,6 +158,10 @@ def test_drjits_freed_buffers_are_handed_back_only_where_memory_is_short(monkeyp
     assert len(flushes) == 2  # after each seed's Shapley renders
     assert kept.as_dict()["chain"] == handed_back.as_dict()["chain"]
     assert kept.shapley == handed_back.shapley
+    monkeypatch.setattr(memory, "available_memory", lambda: 64 << 30)
+    monkeypatch.setattr(memory, "resident_bytes", lambda: 1600 << 20)  # beyond the 1.5 GB it keeps
+    phongvsphys.budget(path, size=16, spp=4, seed=3)
+    assert len(flushes) == 3  # once, after the second seed's renders (the first's buffers serve the second)
     monkeypatch.setattr(memory, "available_memory", lambda: None)  # nothing says: keep them
     assert memory.room_for(1 << 40)
 
