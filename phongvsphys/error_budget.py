@@ -225,11 +225,11 @@ def _shapley(renderers, estimator: Estimator, masks: Masks) -> dict:
     for index, renderer in enumerate(renderers):
         images.append([estimator.pixels((image,))[0] for image in renderer.render_combinations(factor_sets)])
         # Dr.Jit keeps the renders' freed buffers for the next render (the second seed's, of the
-        # same sizes, and the next scene's): memory handed back to the system and taken again is
-        # zeroed again, page by page, which cost 6-12 s of CPU per four report scenes on the
-        # 2-core VM (README, Benchmarks). Handed back where NumPy's terms below might not fit
-        # beside them, and after the second seed where they would take the process beyond
-        # KEEP_RESIDENT_BYTES (buffers of other scenes' sizes pile up in the cache).
+        # same sizes, and the next scene's): memory handed back to the system and taken again
+        # is zeroed again, page by page, which cost 3-11 s of system time per four report
+        # scenes on the 2-core VM (README, Benchmarks). Handed back where NumPy's terms below
+        # might not fit beside them, and after the second seed where they would take the
+        # process beyond KEEP_RESIDENT_BYTES (buffers of other scenes' sizes pile up in the cache).
         if not room_for(needed) or (index == 1 and (resident_bytes() or 0) + needed > KEEP_RESIDENT_BYTES):
             dr.flush_malloc_cache()
     full_index = coalitions.index(frozenset(players))
