@@ -71,6 +71,12 @@ class Validation:
     tests: dict = field(default_factory=dict)
     alpha: float = 0.0
 
+    @property
+    def tested(self) -> bool:
+        """Whether any set of pixels was tested: where none was (every object pixel black in
+        the reference, or too few blocks), ``passed`` says only that nothing was found."""
+        return any(t.get("tested", True) for t in self.tests.values())
+
 
 @dataclass
 class MaterialStandIn:
@@ -163,7 +169,8 @@ class Budget:
             "noise_floor": self.noise_floor, "chain": self.chain,
             "shapley": self.shapley, "shapley_values": self.shapley_values, "shapley_total": self.shapley_total,
             "shapley_metric": self.shapley_metric,
-            "validation": {"passed": self.validation.passed, "figures": self.validation.figures,
+            "validation": {"passed": self.validation.passed, "tested": self.validation.tested,
+                           "figures": self.validation.figures,
                            "floor": self.validation.floor, "ratios": self.validation.ratios,
                            "threshold": self.validation.threshold, "spp": self.validation.spp,
                            "tests": self.validation.tests, "alpha": self.validation.alpha},
@@ -244,7 +251,8 @@ def describe(result: Budget) -> str:
                      f"{_named(largest['step'])} (CIEDE2000 {m['value']:.2f}, interval {m['low']:.2f}-{m['high']:.2f})")
     elif candidates:
         parts.append(f"after matching exposure no step is both resolved and perceptible at {result.spp} spp")
-    verdict = ("the hack reproduces Mitsuba's direct lighting to within noise on every material"
+    verdict = ("the validation had no lit pixels to test" if not getattr(result.validation, "tested", True) else
+               "the hack reproduces Mitsuba's direct lighting to within noise on every material"
                if result.validation.passed else "VALIDATION FAILED: the hack differs from Mitsuba's direct "
                                                 "lighting by more than noise")
     parts.append(verdict)

@@ -205,6 +205,14 @@ def reproducing_command(scenes: list[str], out_dir, settings: dict, variant: str
     return argv
 
 
+def _validation_word(validation: dict) -> str:
+    """The validation's outcome in one word or two: ``passed``, ``FAILED`` or ``not tested``
+    (no set of pixels lit in the reference: :attr:`~phongvsphys.budget_records.Validation.tested`)."""
+    if not validation.get("tested", True):
+        return "not tested"
+    return "passed" if validation["passed"] else "FAILED"
+
+
 def _scene_name(path: str, taken: set) -> str:
     """A folder name for ``path``'s outputs that no other scene (or page file) has taken."""
     base = _printable(Path(path).stem) or "scene"
@@ -373,7 +381,7 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size
                     b = entry["budget"]
                     entry["headline"] = headline(b)  # the bar and its sentence, machine readable as on the page
                     say(f"{path}: {b['width']}x{b['height']} px, {b['spp']} spp, "
-                        f"validation {'passed' if b['validation']['passed'] else 'FAILED'}, "
+                        f"validation {_validation_word(b['validation'])}, "
                         f"{entry['seconds']:.1f} s")
                 data["scenes"].append(entry)
         sections = _brdf_sections(out_dir)

@@ -363,7 +363,8 @@ class BlockTest:
     chi-square with ``blocks`` degrees of freedom, times 3 (Bonferroni over the channels);
     ``bias``: per channel, the relative difference of the two renderers' sums; ``detectable``:
     the relative bias of the whole set the test detects half the time at ``alpha``; ``tested``:
-    whether the set has :data:`MIN_BLOCKS` blocks (if not, ``p_value`` is 1: no evidence).
+    whether the set has :data:`MIN_BLOCKS` blocks lit in the reference (if not, ``p_value`` is
+    1: no evidence; a set the reference leaves black is not tested).
     """
 
     statistic: tuple
@@ -419,7 +420,10 @@ def block_test(test, reference, blocks: Blocks, alpha: float) -> BlockTest:
     mean_difference = blocks.sums(difference.T) / np.maximum(counts, 1.0)
     z2 = np.where(enough & (variance > 0), mean_difference ** 2 / np.where(variance > 0, variance, 1.0), 0.0)
     dofs = enough.sum(axis=-1)  # blocks tested, per channel
-    dof = int(dofs.min())
+    # A channel the reference leaves black on every block (green and blue of a pure red) shows
+    # no bias and no noise: it neither tests nor limits the others. All three black: no test.
+    lit = (level > 0.0).any(axis=-1)
+    dof = int(dofs[lit].min()) if lit.any() else 0
     statistic = tuple(float(s) for s in z2.sum(axis=-1))
     p_value = min(1.0, 3.0 * min(_chi_square_tail(s, int(d)) for s, d in zip(statistic, dofs))) if dof else 1.0
     totals = np.sum(0.5 * (r1 + r2), axis=0)

@@ -18,7 +18,9 @@ VALIDATION = "phong_direct"
 
 
 def interval(estimate: dict) -> str:
-    """``value [low, high]`` of an estimate (one decimal)."""
+    """``value [low, high]`` of an estimate (one decimal); ``n/a`` where it is undefined (no lit pixel)."""
+    if any(estimate.get(k) is None for k in ("value", "low", "high")):
+        return "n/a"
     return f"{estimate['value']:.1f} [{estimate['low']:.1f}, {estimate['high']:.1f}]"
 
 
@@ -40,7 +42,8 @@ def row(name: str, budget: dict) -> str:
     validation = budget["validation"]
     detected = [test["detectable"] for key, test in validation["tests"].items()
                 if key.startswith("material:") and test["detectable"] is not None]
-    verdict = "passed" if validation["passed"] else "**failed**"
+    verdict = ("not tested (no lit pixels)" if not validation.get("tested", True)
+               else "passed" if validation["passed"] else "**failed**")
     if detected:
         verdict += f" (detects {100 * max(detected):.0f}% on its least sensitive material)"
     return f"| `{name}` | {interval(raw)} / {interval(exposure)} | {top} | {share} | {verdict} |"

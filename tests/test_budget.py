@@ -435,6 +435,29 @@ def test_the_validations_first_seed_at_the_masks_samples_is_the_fixed_renderers_
 
 
 @pytest.mark.slow
+def test_a_scene_whose_objects_no_light_reaches_is_not_tested_by_the_validation():
+    """A plane seen from behind is black in the validation's renders too: the per-block test
+    has nothing to see, so the validation is "not tested" (in report.json and the progress
+    line), not "passed"; the same plane lit from the front is tested and passes."""
+    import mitsuba as mi
+
+    from phongvsphys.report import _validation_word
+
+    phongvsphys.set_variant()
+    plane = {"type": "rectangle", "bsdf": {"type": "phong", "diffuse_reflectance": {"type": "rgb", "value": 0.5}}}
+    light = {"light": {"type": "point", "position": [0, 0, 3], "intensity": {"type": "rgb", "value": 5.0}}}
+    behind = dict(plane, to_world=mi.ScalarTransform4f().rotate([0, 1, 0], 180))
+    black = phongvsphys.budget(_scene({"plane": behind}, light, size=32, spp=4))
+    assert not black.validation.tested and all(not t["tested"] for t in black.validation.tests.values())
+    assert black.as_dict()["validation"]["tested"] is False
+    assert _validation_word(black.as_dict()["validation"]) == "not tested"
+    lit = phongvsphys.budget(_scene({"plane": plane}, light, size=32, spp=4))
+    assert lit.validation.tested and lit.validation.passed
+    assert _validation_word(lit.as_dict()["validation"]) == "passed"
+    assert "reproduces Mitsuba's direct lighting" in lit.sentence()
+
+
+@pytest.mark.slow
 def test_a_scene_whose_objects_no_light_reaches_says_so_instead_of_passing():
     """A plane seen from behind (one-sided BSDFs: tinyobjloader's Cornell box from the default
     view) is black in every render: the budget's figures are all 0. It says so in a note and in

@@ -269,3 +269,31 @@ def test_the_pixels_of_a_mask_need_an_image_of_its_size():
     assert np.array_equal(blocks.pixels(np.asfortranarray(image)), image[mask])
     with pytest.raises(ValueError, match="for a mask of"):
         blocks.pixels(image.reshape(6, 4, 3))
+
+
+def _noisy_pair(rng, mean, pixels, relative_noise=0.1):
+    """Two seeds' renders (P, 3) of an expected colour ``mean`` with independent relative noise."""
+    mean = np.asarray(mean, dtype=np.float64)
+    return tuple(mean * (1.0 + relative_noise * rng.standard_normal((pixels, 3))) for _ in range(2))
+
+
+def test_the_validation_test_has_nothing_to_see_where_the_reference_is_black_and_ignores_only_black_channels():
+    """The per-block test (Blocks of 8 x 8 pixels) of two renders that are black everywhere is
+    not a pass: it is not tested (p-value 1, no evidence). A pure red material, whose green and
+    blue are black, is tested on its red channel with every block, and a 5% bias in that red is
+    found; the same material without the bias agrees."""
+    rng = np.random.default_rng(11)
+    mask = np.zeros((64, 64), bool)
+    mask[:, :] = True
+    blocks = verdicts.Blocks.of(mask)
+    pixels = int(mask.sum())
+    black = tuple(np.zeros((pixels, 3)) for _ in range(2))
+    none = verdicts.block_test(black, black, blocks, 1e-3)
+    assert not none.tested and none.p_value == 1.0 and none.detectable is None
+
+    red = (0.6, 0.0, 0.0)
+    agreeing = verdicts.block_test(_noisy_pair(rng, red, pixels), _noisy_pair(rng, red, pixels), blocks, 1e-3)
+    assert agreeing.tested and agreeing.blocks == 64 and agreeing.p_value > 1e-3
+    biased = verdicts.block_test(_noisy_pair(rng, (0.63, 0.0, 0.0), pixels), _noisy_pair(rng, red, pixels),
+                                 blocks, 1e-3)
+    assert biased.tested and biased.p_value < 1e-6 and biased.bias[0] == pytest.approx(0.05, abs=0.01)
