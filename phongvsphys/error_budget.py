@@ -126,8 +126,10 @@ class _Prepared:
         return {"phong": self.phong_scene, "microfacet": self.microfacet_scene, "fresnel": self.fresnel_scene}[side]
 
 
-def _prepare(scene, width, height, spp, seed, size, stand_ins, albedo_samples: int = 4096) -> _Prepared:
-    """Parse ``scene``, choose the stand-ins, and load its Phong-side and physical-side versions."""
+def _prepare(scene, width, height, spp, seed, size, stand_ins, albedo_samples: int = 4096,
+             parameters: dict | None = None) -> _Prepared:
+    """Parse ``scene`` (``parameters``: values for its ``$name`` attributes, as ``mitsuba -D``),
+    choose the stand-ins, and load its Phong-side and physical-side versions."""
     import mitsuba as mi
 
     from .budget_standins import stand_ins as choose_stand_ins
@@ -138,7 +140,7 @@ def _prepare(scene, width, height, spp, seed, size, stand_ins, albedo_samples: i
                          "each BSDF can be swapped for its stand-in; got a loaded mi.Scene")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2 ** 31:
         raise ValueError(f"seed must be an integer in 0..2^31-1, got {seed!r}")
-    source = open_scene(scene, width=width, height=height, spp=spp, size=size)
+    source = open_scene(scene, width=width, height=height, spp=spp, size=size, **(parameters or {}))
     authored = source.load()
     to_phong, to_microfacet, to_fresnel, records = choose_stand_ins(source, authored, stand_ins, albedo_samples)
     phong_scene = source.load(to_phong) if to_phong else authored
@@ -172,11 +174,11 @@ MITSUBA_STEPS = {"phong_direct": ("phong", {"type": "direct"}),
 
 def render_step(scene, step: str, width: int | None = None, height: int | None = None, spp: int = 64,
                 seed: int = 0, *, size: int | None = None, stand_ins: dict | None = None,
-                area_samples: int = 4, env_samples: int = 4) -> np.ndarray:
+                area_samples: int = 4, env_samples: int = 4, parameters: dict | None = None) -> np.ndarray:
     """One render of a step of the chain (a name of :data:`STEPS`, or ``physical`` for the
     reference) as an (H, W, 3) float32 image: the render of seed ``seed`` that :func:`budget`
     makes with the same parameters (the budget's image of a step is the mean of this one and
-    the next seed's)."""
+    the next seed's). ``parameters``: values for the scene file's ``$name`` attributes (``-D``)."""
     from .backend import require_tool_variant
     from .render.lecture import LectureRenderer
 
@@ -184,7 +186,7 @@ def render_step(scene, step: str, width: int | None = None, height: int | None =
     step = STEP_ALIASES.get(step, step)
     if step not in STEPS:
         raise ValueError(f"unknown step {step!r}; steps: {', '.join(STEPS)} (and 'physical', the reference)")
-    prepared = _prepare(scene, width, height, spp, seed, size, stand_ins, albedo_samples=256)
+    prepared = _prepare(scene, width, height, spp, seed, size, stand_ins, albedo_samples=256, parameters=parameters)
     if step in MITSUBA_STEPS:
         side, integrator = MITSUBA_STEPS[step]
         return _mitsuba_render(prepared.scene_of(side), integrator, prepared.source.spp, int(seed))
@@ -259,7 +261,7 @@ def _shapley(renderers, estimator: Estimator, masks: Masks) -> dict:
 def budget(scene, width: int | None = None, height: int | None = None, spp: int = 64, seed: int = 0, *,
            size: int | None = None, shapley_spp: int | None = SHAPLEY_SPP, stand_ins: dict | None = None,
            area_samples: int = 4, env_samples: int = 4, validation_spp: int = VALIDATION_SPP,
-           albedo_samples: int = 4096, progress=None) -> Budget:
+           albedo_samples: int = 4096, parameters: dict | None = None, progress=None) -> Budget:
     """The error budget of ``scene`` (see the module docstring): a :class:`Budget`.
 
     Parameters: ``scene``, a path to a Mitsuba XML file or a ``load_dict`` dictionary (an
@@ -273,7 +275,9 @@ def budget(scene, width: int | None = None, height: int | None = None, spp: int 
     environment directions per ray; ``validation_spp``: the validation's renders take at least
     this many samples per pixel (below, one light sample per pixel among many lights leaves its
     reference mostly black and the test without power); ``albedo_samples``: per angle of each
-    Phong material's albedo table; ``progress``: optional callable receiving a line per step.
+    Phong material's albedo table; ``parameters``: values for the scene file's ``$name``
+    attributes (as ``mitsuba -D name=value``; ``None``: its ``<default>`` values);
+    ``progress``: optional callable receiving a line per step.
     """
     from .backend import require_tool_variant
     from .render.lecture import LectureRenderer
@@ -282,7 +286,7 @@ def budget(scene, width: int | None = None, height: int | None = None, spp: int 
     say = progress or (lambda line: None)
     timings: dict = {}
     started = time.perf_counter()
-    prepared = _prepare(scene, width, height, spp, seed, size, stand_ins, albedo_samples)
+    prepared = _prepare(scene, width, height, spp, seed, size, stand_ins, albedo_samples, parameters)
     source, phong_scene = prepared.source, prepared.phong_scene
     seeds = _seeds(int(seed))
     timings["load"] = time.perf_counter() - started

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import shlex
 import shutil
 import subprocess
@@ -200,6 +201,8 @@ def reproducing_command(scenes: list[str], out_dir, settings: dict, variant: str
     for bsdf_id, plugin in sorted((settings.get("stand_ins") or {}).items()):
         values = ",".join(f"{k}={_format_value(v)}" for k, v in plugin.items() if k != "type")
         argv += ["--stand-in", f"{bsdf_id}={plugin['type']}" + (f":{values}" if values else "")]
+    for name, value in sorted((settings.get("parameters") or {}).items()):
+        argv += ["-D", f"{name}={value}"]
     if settings.get("strict"):
         argv.append("--strict")
     return argv
@@ -226,7 +229,18 @@ def _scene_name(path: str, taken: set) -> str:
 _one_line = exception_line  # its former name here
 
 
-def _check_stand_in_ids(stand_ins: dict | None, scenes) -> None:
+def _checked_parameters(parameters: dict | None) -> dict:
+    """``parameters`` (name -> value) as a dict of strings, or ``ValueError`` naming a name that
+    no ``$name`` attribute can have (letters, digits and ``_``, not first a digit)."""
+    checked = {}
+    for name, value in (parameters or {}).items():
+        if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+            raise ValueError(f"scene parameter {name!r}: a name of letters, digits and _ (as $name in the scene)")
+        checked[name] = value if isinstance(value, str) else str(value)
+    return checked
+
+
+def _check_stand_in_ids(stand_ins: dict | None, scenes, parameters: dict | None = None) -> None:
     """Raise ``ValueError`` naming each ``--stand-in`` id that is the id of no ``phong`` BSDF
     in ``scenes`` (a typo would otherwise leave the built-in stand-in in place, silently).
     A scene that cannot be parsed is left out here: it fails on its own, with its reason."""
@@ -237,7 +251,7 @@ def _check_stand_in_ids(stand_ins: dict | None, scenes) -> None:
     ids: set = set()
     for path in scenes:
         try:
-            ids |= {b.id for b in open_scene(path).bsdfs if b.plugin in PHONG_PLUGINS}
+            ids |= {b.id for b in open_scene(path, **(parameters or {})).bsdfs if b.plugin in PHONG_PLUGINS}
         except (ValueError, OSError):
             continue
     unknown = sorted(set(stand_ins) - ids)
@@ -260,7 +274,7 @@ def _render_scene(path: str, folder: Path, name: str, settings: dict, stand_ins:
 
     started = time.perf_counter()
     if stand_ins:
-        ids = {b.id for b in open_scene(path).bsdfs if b.plugin in PHONG_PLUGINS}
+        ids = {b.id for b in open_scene(path, **settings.get("parameters", {})).bsdfs if b.plugin in PHONG_PLUGINS}
         settings = dict(settings, stand_ins={k: v for k, v in stand_ins.items() if k in ids} or None)
     cache = SceneCache()
     key = scene_key(path, name, settings) if cache.enabled else None
@@ -297,7 +311,7 @@ def _render_scene(path: str, folder: Path, name: str, settings: dict, stand_ins:
 def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size: int | None = DEFAULT_SIZE,
                  spp: int | None = DEFAULT_SPP, seed: int = 0, *, width: int | None = None,
                  height: int | None = None, strict: bool = False, stand_ins: dict | None = None,
-                 progress=None, jobs: int | None = None) -> dict:
+                 progress=None, jobs: int | None = None, parameters: dict | None = None) -> dict:
     """Compute the error budget of ``scenes`` and write the report to ``out_dir`` (module docstring).
 
     Parameters: ``scenes``: Mitsuba XML files; ``out_dir``: the report folder; ``size``: film
@@ -307,6 +321,7 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size
     ``strict``: stop at the first failing scene (raising its error) instead of showing it
     on the page; ``stand_ins``: BSDF id -> ``load_dict`` dictionary of the physical stand-in
     of the ``phong`` BSDF of that id, in every scene that has one (the page says so);
+    ``parameters``: values for the scenes' ``$name`` attributes (name -> value, as ``mitsuba -D``);
     ``progress``: optional callable receiving one line per scene; ``jobs``: processes computing
     scenes at once, 1 or 2 (``None``: two where the scenes are work enough for a second,
     :func:`phongvsphys.report_jobs.worth_a_helper`; the page is the same, :mod:`phongvsphys.report_jobs`).
@@ -335,9 +350,12 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size
             raise ValueError(f"{label} must be >= 1, got {value}")
     if (width is None) != (height is None):
         raise ValueError("give both width and height, or neither")
-    _check_stand_in_ids(stand_ins, scenes)
+    parameters = _checked_parameters(parameters)
+    _check_stand_in_ids(stand_ins, scenes, parameters)
     settings = {"spp": spp, "seed": int(seed)}
     settings.update({"width": width, "height": height} if width is not None else {"size": size})
+    if parameters:  # only where given: the settings (and the cache's keys) of a plain report stay as they were
+        settings["parameters"] = parameters
     say = progress or (lambda line: None)
     out_dir = check_output_folder(out_dir, "report", sources=scenes)
     start = time.perf_counter()
@@ -347,7 +365,8 @@ def build_report(scenes: list[str], out_dir: str | os.PathLike = "reports", size
     with staged_folder(out_dir, "report", sources=scenes) as staging:
         facts = run_facts(seed)
         asked = {"size": size if width is None else None, "width": width, "height": height, "spp": spp,
-                 "seed": int(seed), "variant": facts["variant"], "stand_ins": stand_ins or None, "strict": strict}
+                 "seed": int(seed), "variant": facts["variant"], "stand_ins": stand_ins or None, "strict": strict,
+                 "parameters": parameters or None}
         argv = reproducing_command(scenes, out_dir, asked, facts["variant"])
         data = {"schema": SCHEMA_ID, "facts": facts, "settings": asked,
                 "command": {"argv": argv, "line": shlex.join(argv)},

@@ -30,13 +30,14 @@ REPORT_SOURCES = ("phongvsphys.report", "phongvsphys.report_images", "phongvsphy
 ENVIRONMENT_SWITCH = "PHONGVSPHYS_REPORT_CACHE"
 
 
-def scene_files(path: str) -> list[Path]:
+def scene_files(path: str, parameters: dict | None = None) -> list[Path]:
     """The files the scene ``path`` reads: the file, what it includes, and every ``filename``
     parameter (meshes, bitmaps, environment maps), resolved against the scene's folders as
-    Mitsuba's file resolver does; a file that does not exist is listed as given."""
+    Mitsuba's file resolver does; a file that does not exist is listed as given.
+    ``parameters``: values for the scene's ``$name`` attributes (``-D``), which may name its files."""
     from .scene_io import open_scene
 
-    _, _, state = open_scene(path).parse()
+    _, _, state = open_scene(path, **(parameters or {})).parse()
     files = [Path(str(f)) for f in state.files] or [Path(path)]
     folders = [f.resolve().parent for f in files]
     found = list(files)
@@ -49,10 +50,10 @@ def scene_files(path: str) -> list[Path]:
     return found
 
 
-def scene_fingerprint(path: str) -> str:
+def scene_fingerprint(path: str, parameters: dict | None = None) -> str:
     """A hex digest of the content of every file the scene reads (:func:`scene_files`)."""
     digest = hashlib.sha256()
-    for file in scene_files(path):
+    for file in scene_files(path, parameters):
         digest.update(str(file).encode())
         digest.update(hashlib.sha256(file.read_bytes()).digest() if file.is_file() else b"missing")
     return digest.hexdigest()
@@ -61,10 +62,12 @@ def scene_fingerprint(path: str) -> str:
 def scene_key(path: str, name: str, settings: dict) -> str:
     """The key of a scene's entry: its files' content, its ``name`` in the report, the budget's
     ``settings``, the source of :data:`REPORT_SOURCES` and what they import, the versions of
-    mitsuba and drjit, and the active variant."""
+    mitsuba and drjit, and the active variant (``settings["parameters"]``, the ``-D`` values,
+    also decide which files the scene reads)."""
     from .versions import inputs_key, source_hash
 
-    return inputs_key(source_hash(*REPORT_SOURCES), scene=scene_fingerprint(path), name=name, settings=settings)
+    return inputs_key(source_hash(*REPORT_SOURCES), scene=scene_fingerprint(path, settings.get("parameters")),
+                      name=name, settings=settings)
 
 
 class SceneCache:

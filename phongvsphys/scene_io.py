@@ -23,6 +23,7 @@ stay one to one with the file.
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass, field
 
 from .errors import one_line
@@ -197,8 +198,10 @@ def _parse(parser, config, source, parameters, label):
     except (RuntimeError, UnicodeDecodeError) as exc:
         from .legacy.upgrade_0x import legacy_hint  # a 0.x file that does not load: say how to upgrade it
 
-        raise ValueError(f"cannot load scene {label}: {one_line(mitsuba_message(exc))}"
-                         f"{legacy_hint(source, label)}") from None
+        message = one_line(mitsuba_message(exc))
+        undefined = re.search(r"undefined parameter: \$(\w+)", message)  # a 0.x file: upgrade it first
+        hint = legacy_hint(source, label) or (f"; give it a value with -D {undefined[1]}=VALUE" if undefined else "")
+        raise ValueError(f"cannot load scene {label}: {message}{hint}") from None
 
 
 

@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Optional
+from typing import List, Optional
 
 import typer
+
+from .defines import HELP as DEFINE_HELP, parse_defines
 
 #: Output formats by file suffix.
 FORMATS = (".exr", ".png")
@@ -80,17 +82,18 @@ def write_step_image(image, path: Path) -> Path:
 MATCHES = ("none", "reference")
 
 
-def object_pixels(scene: str, size: int | None, spp: int | None, seed: int):
+def object_pixels(scene: str, size: int | None, spp: int | None, seed: int, parameters: dict | None = None):
     """The pixels of ``scene``'s objects (not emitters, not background) at the film of
     ``size`` / ``spp``: those whose primary rays mostly hit a shape that emits nothing, the
     rule of the error budget's object mask, here from Mitsuba's own primary rays
-    (:func:`phongvsphys.render.gbuffer.gbuffer`). An (H, W) bool array."""
+    (:func:`phongvsphys.render.gbuffer.gbuffer`); ``parameters``: the scene's ``-D`` values.
+    An (H, W) bool array."""
     import numpy as np
 
     from ..render.gbuffer import gbuffer
     from ..scene_io import open_scene
 
-    source = open_scene(scene, size=size, spp=spp)
+    source = open_scene(scene, size=size, spp=spp, **(parameters or {}))
     loaded = source.load()
     gb = gbuffer(loaded, spp=source.spp, seed=seed)
     index = np.asarray(gb.shape_index).reshape(gb.height, gb.width, gb.spp)
@@ -98,11 +101,12 @@ def object_pixels(scene: str, size: int | None, spp: int | None, seed: int):
     return (~emitting[np.where(index >= 0, index, len(emitting) - 1)]).mean(axis=-1) >= 0.5
 
 
-def exposure_factor(scene: str, step: str, image, match: str, exposure: float, size, spp, seed: int) -> float:
+def exposure_factor(scene: str, step: str, image, match: str, exposure: float, size, spp, seed: int,
+                    parameters: dict | None = None) -> float:
     """The factor ``render`` scales ``image`` (the step's render) by: ``2**exposure`` times,
     with ``match == "reference"``, the exposure match to the physical reference over the
     object pixels (:func:`phongvsphys.metrics.exposure_scale`, as the report's previews).
-    A ``UserError`` where no object pixel is lit in both."""
+    ``parameters``: the scene's ``-D`` values. A ``UserError`` where no object pixel is lit in both."""
     import phongvsphys
 
     from .. import metrics
@@ -116,10 +120,11 @@ def exposure_factor(scene: str, step: str, image, match: str, exposure: float, s
         # (seed-independent) object pixels.
         def mean_of(name, first=None):
             renders = [first if first is not None and s == seed else
-                       phongvsphys.render_step(scene, name, spp=spp, seed=s, size=size) for s in _seeds(seed)]
+                       phongvsphys.render_step(scene, name, spp=spp, seed=s, size=size, parameters=parameters)
+                       for s in _seeds(seed)]
             return 0.5 * (renders[0] + renders[1])
         reference = mean_of("fresnel")
-        scale = metrics.exposure_scale(reference, mean_of(step, image), object_pixels(scene, size, MASK_SPP, MASK_SEED))
+        scale = metrics.exposure_scale(reference, mean_of(step, image), object_pixels(scene, size, MASK_SPP, MASK_SEED, parameters))
         if scale is None:
             raise UserError(f"render: --match reference: no object pixel of {scene} is lit in both the {step} "
                             f"render and the reference; there is no exposure to match")
@@ -144,6 +149,7 @@ def register(app: typer.Typer) -> None:
                                        help="Scale the image by 2^EV (after --match), e.g. 1 doubles it."),
         match: str = typer.Option("none", "--match", help="'reference': exposure-match the image to the physical "
                                   "reference over the object pixels, as the report's previews; 'none': as rendered."),
+        define: Optional[List[str]] = typer.Option(None, "-D", "--define", metavar="NAME=VALUE", help=DEFINE_HELP),
     ):
         """Render one step of the error budget's chain exactly as the report does."""
         import phongvsphys
@@ -155,15 +161,16 @@ def register(app: typer.Typer) -> None:
             raise ValueError(f"unknown step {step!r}; steps: {', '.join(STEPS)} (and 'physical', the reference)")
         if match not in MATCHES:
             raise ValueError(f"--match must be one of {', '.join(MATCHES)}, got {match!r}")
+        parameters = parse_defines(define, "render")
         image_format(output)
         check_output_file(output, replace=force)  # before the work, not after
         phongvsphys.backend.set_tool_variant(variant)
         from ..scene_io import open_scene
 
-        film = open_scene(str(scene), size=size, spp=spp)
+        film = open_scene(str(scene), size=size, spp=spp, **parameters)
         check_memory(film.width, film.height, film.spp, step)
-        image = phongvsphys.render_step(str(scene), step, spp=spp, seed=seed, size=size)
-        factor = exposure_factor(str(scene), step, image, match, exposure, size, spp, seed)
+        image = phongvsphys.render_step(str(scene), step, spp=spp, seed=seed, size=size, parameters=parameters)
+        factor = exposure_factor(str(scene), step, image, match, exposure, size, spp, seed, parameters)
         write_step_image(image * factor, output)
         scaled = f", scaled by {factor:.4g}" if factor != 1.0 else ""
         typer.echo(f"wrote {output} ({image.shape[1]}x{image.shape[0]}, step {step}{scaled})", err=True)

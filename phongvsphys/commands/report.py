@@ -11,6 +11,9 @@ import typer
 from ..catalogue import default_scenes  # noqa: F401 - `phongvsphys scenes` lists the same scenes
 
 
+from .defines import HELP as DEFINE_HELP, parse_defines
+
+
 def register(app: typer.Typer) -> None:
     from .. import report as report_module
 
@@ -51,6 +54,7 @@ def register(app: typer.Typer) -> None:
                                      "BSDF syntax TYPE:KEY=VALUE,... (e.g. 'red=roughplastic:alpha=0.1'); repeatable."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress, only the last line."),
         variant: Optional[str] = typer.Option(None, help="Mitsuba variant (default: the best available)."),
+        define: Optional[List[str]] = typer.Option(None, "-D", "--define", metavar="NAME=VALUE", help=DEFINE_HELP),
         jobs: Optional[int] = typer.Option(None, "--jobs", "-j", min=1, max=2,
                                            help="Processes computing scenes at once (default: 2 on a machine "
                                                 "with more than one core, for scenes of 256 px and more; the "
@@ -69,6 +73,7 @@ def register(app: typer.Typer) -> None:
         chosen = phongvsphys.backend.set_tool_variant(variant)
         paths = report_module.scene_files(scenes)
         stand_ins = parse_stand_ins(stand_in or [])
+        parameters = parse_defines(define, "report")
         size = size or (report_module.QUICK_SIZE if quick else report_module.DEFAULT_SIZE)
         spp = spp or (report_module.QUICK_SPP if quick else report_module.DEFAULT_SPP)
         if not quiet:
@@ -76,7 +81,8 @@ def register(app: typer.Typer) -> None:
                           f"-> {out}", markup=False)
         with progress(len(paths), "report", quiet=quiet) as step:  # a bar on a terminal, else a line per scene
             data = report_module.build_report(paths, out, size=size, spp=spp, seed=seed, strict=strict,
-                                              stand_ins=stand_ins, progress=step, jobs=jobs)
+                                              stand_ins=stand_ins, progress=step, jobs=jobs,
+                                              parameters=parameters)
         page = os.path.join(str(out), "index.html")
         if data["failed"]:
             console.print(f"wrote {page} in {data['seconds']:.1f} s; {len(data['failed'])} of {len(paths)} "

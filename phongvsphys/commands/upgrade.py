@@ -10,7 +10,6 @@ it ``<include>``s are upgraded with it and inlined into ``NEW.xml`` (they are ne
 from __future__ import annotations
 
 import os
-import re
 from pathlib import Path
 from typing import Optional
 
@@ -19,17 +18,7 @@ import typer
 from ..errors import UserError, not_a_file
 from ..output import atomic_file, check_output_file
 from ..scene_io import is_utf8_name
-
-
-def parse_defines(defines) -> dict:
-    """``-D name=value`` options (``mitsuba -D`` syntax) as a dict; a malformed one is a one-line error."""
-    parameters = {}
-    for define in defines or ():
-        name, equals, value = define.partition("=")
-        if not equals or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
-            raise UserError(f"upgrade: -D {define!r}: give -D name=value (a name of letters, digits and _)")
-        parameters[name] = value
-    return parameters
+from .defines import HELP as DEFINE_HELP, parse_defines  # noqa: F401 (parse_defines: its former home)
 
 
 def run_upgrade(old: Path, new: Path, variant: str | None = None, check: bool = True, echo=print,
@@ -96,7 +85,7 @@ def register(app: typer.Typer) -> None:
         variant: Optional[str] = typer.Option(None, "--variant", help="Mitsuba variant (default: best available)."),
         force: bool = typer.Option(False, "--force", help="Replace NEW.xml if it exists."),
         define: list[str] = typer.Option([], "-D", "--define", metavar="NAME=VALUE",
-                                         help="A value for $NAME in the scene and its includes (as mitsuba -D)."),
+                                         help=DEFINE_HELP),
     ) -> None:
         """Make a Mitsuba 0.3-0.6 scene load in Mitsuba 3 with the phong plugin; list each change on stderr.
 
