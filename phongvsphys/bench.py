@@ -247,7 +247,7 @@ def run_benchmark(pixels: int = 1_000_000, lights: int = 8, repeats: int = 5, nu
         # os.uname() only: platform.platform() / processor() spawn `uname -p` in a subprocess,
         # and forking beside drjit's worker threads is best avoided.
         "machine": {"platform": f"{platform.system()}-{platform.release()}", "processor": platform.machine(),
-                    "python": sys.version.split()[0], "variant": variant,
+                    "python": sys.version.split()[0], "variant": variant, "cpu": cpu_description(),
                     "drjit_threads": dr.thread_count() if backend == dr.JitBackend.LLVM else None},
         "size": {"pixels": pixels, "lights": lights, "convention": "lecture", "repeats": repeats},
         "evaluator": evaluator,
@@ -267,6 +267,32 @@ def run_benchmark(pixels: int = 1_000_000, lights: int = 8, repeats: int = 5, nu
     }
 
 
+#: Vector extensions that decide how wide Dr.Jit's LLVM kernels are, widest first.
+SIMD_FLAGS = ("avx512f", "avx2", "avx", "sse4_2", "asimd")
+
+
+def cpu_description(cpuinfo: str | None = None) -> dict:
+    """The processor's model name and its widest vector extension of :data:`SIMD_FLAGS`
+    (``None`` where unknown), from ``/proc/cpuinfo`` (or the text ``cpuinfo``).
+
+    Dr.Jit's LLVM kernels are as wide as the host's vectors (16 floats with AVX-512, 8 with
+    AVX2), so a virtual machine moved to another host can run them at half the speed while
+    NumPy and FLIP change little: figures compare only within one ``simd``."""
+    if cpuinfo is None:
+        try:
+            with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as handle:
+                cpuinfo = handle.read()
+        except OSError:
+            return {"model": None, "simd": None}
+    fields = {}
+    for line in cpuinfo.splitlines():
+        key, colon, value = line.partition(":")
+        if colon and key.strip() not in fields:
+            fields[key.strip()] = value.strip()
+    flags = set((fields.get("flags") or fields.get("Features") or "").split())
+    return {"model": fields.get("model name"), "simd": next((f for f in SIMD_FLAGS if f in flags), None)}
+
+
 def format_report(figures: dict) -> str:
     """The figures as a few human-readable lines."""
     e, n, s, r = figures["evaluator"], figures["numpy"], figures["streaming"], figures["ratios"]
@@ -274,7 +300,8 @@ def format_report(figures: dict) -> str:
     machine = figures["machine"]
     lines = [
         f"phongvsphys bench: {size['pixels']:,} points x {size['lights']} point lights, lecture convention, "
-        f"variant {machine['variant']} ({machine['processor']}, drjit threads: {machine['drjit_threads']})",
+        f"variant {machine['variant']} ({machine['processor']}, {_cpu_words(machine.get('cpu'))}, "
+        f"drjit threads: {machine['drjit_threads']})",
         f"  evaluator  first call {e['first_call_s'] * 1e3:9.2f} ms (compile {e['compile_s'] * 1e3:.2f} ms"
         f"{', from disk cache' if e['compile_from_disk_cache'] else ''}), "
         f"steady {e['median_s'] * 1e3:9.3f} ms median (goal <= {figures['goals']['evaluator_median_at_most_s'] * 1e3:g} ms; "
@@ -296,3 +323,8 @@ def format_report(figures: dict) -> str:
                      f"the image fit{', --quick' if fit['quick'] else ''}; CPU {fit['cpu_s']:.1f} s, of which "
                      f"{fit['figures_cpu_s']:.1f} s in the figure workers)")
     return "\n".join(lines)
+
+
+def _cpu_words(cpu: dict | None) -> str:
+    cpu = cpu or {}
+    return f"{cpu.get('model') or 'processor unknown'}, {cpu.get('simd') or 'vector extensions unknown'}"

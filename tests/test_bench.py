@@ -13,7 +13,7 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-from phongvsphys.bench import make_inputs, numpy_lecture, run_benchmark
+from phongvsphys.bench import cpu_description, make_inputs, numpy_lecture, run_benchmark
 from phongvsphys.commands import bench as bench_command
 from phongvsphys.errors import UserError
 from phongvsphys.evaluator import shade
@@ -32,7 +32,7 @@ def _app():
 
 #: The JSON's sections and their keys: the structure ``bench --json`` promises.
 BENCH_KEYS = {
-    "machine": {"platform", "processor", "python", "variant", "drjit_threads"},
+    "machine": {"platform", "processor", "python", "variant", "drjit_threads", "cpu"},
     "size": {"pixels", "lights", "convention", "repeats"},
     "evaluator": {"first_call_s", "compile_s", "compile_from_disk_cache", "median_s", "min_s",
                   "kernel_execution_median_s", "kernels_per_call", "recompiled_in_steady_state",
@@ -99,6 +99,24 @@ def test_bench_json_structure_at_a_tiny_size():
     shaded, reference, _ = _shade_inputs(300, 2)
     assert figures["agreement_max_abs_difference"] == pytest.approx(float(np.abs(shaded - reference).max()),
                                                                     rel=1e-6, abs=1e-12)
+
+
+#: Two processors of /proc/cpuinfo as Linux writes it (fields abridged): a Zen 3 EPYC as this
+#: repository's VM reports it (AVX2, no AVX-512) and an ARM core (``Features``, no model name).
+ZEN3 = ("processor\t: 0\nvendor_id\t: AuthenticAMD\ncpu family\t: 25\nmodel\t\t: 1\nmodel name\t: AMD EPYC\n"
+        "flags\t\t: fpu sse4_1 sse4_2 avx fma avx2 bmi2\n\nprocessor\t: 1\nmodel name\t: AMD EPYC\n"
+        "flags\t\t: fpu sse4_1 sse4_2 avx fma avx2 bmi2\n")
+SKYLAKE_SP = "processor\t: 0\nmodel name\t: Intel(R) Xeon(R) Gold 6148\nflags\t\t: avx avx2 avx512f avx512dq\n"
+ARM = "processor\t: 0\nBogoMIPS\t: 50.00\nFeatures\t: fp asimd evtstrm aes crc32\n"
+
+
+def test_the_benchmark_names_the_processor_and_its_widest_vectors():
+    """Dr.Jit's kernels are as wide as the host's vectors: a figure of an AVX-512 host is not
+    one of an AVX2 host, so the benchmark says which it ran on."""
+    assert cpu_description(ZEN3) == {"model": "AMD EPYC", "simd": "avx2"}
+    assert cpu_description(SKYLAKE_SP) == {"model": "Intel(R) Xeon(R) Gold 6148", "simd": "avx512f"}
+    assert cpu_description(ARM) == {"model": None, "simd": "asimd"}
+    assert cpu_description("") == {"model": None, "simd": None}
 
 
 def test_bench_text_report_names_the_ratios():

@@ -1,6 +1,7 @@
 """Sweeps (issue 12): the spec, one record per point, the resumable Parquet store, local and
 Dask execution with a killed worker, and the atlas. Renders are 16 x 16 px at 4 spp."""
 
+import json
 import math
 import os
 import signal
@@ -206,6 +207,40 @@ def test_the_command_line_reruns_nothing_and_draws_the_atlas(reference, capsys):
     err = capsys.readouterr().err
     assert status in (0, None) and "0 computed (0 failed), 4 already stored" in err
     assert "atlas: 3 figure(s)" in err
+
+
+@pytest.mark.slow
+def test_a_rerun_that_stores_no_point_keeps_the_atlas_this_code_drew(reference, tmp_path, capsys, monkeypatch):
+    """The atlas is drawn again only where it would differ: a point stored since it was
+    drawn, or other drawing code (its digest in ``atlas.json``); else its files stay as they are."""
+    import shutil
+
+    from phongvsphys.sweep import atlas as atlas_module
+
+    spec, reference_dir, _ = reference
+    out = tmp_path / "out"
+    shutil.copytree(reference_dir, out)
+    shutil.rmtree(out / "atlas", ignore_errors=True)
+    argv = ["sweep", spec.path, "--out", str(out), "--workers", "0"]
+    assert cli.main(argv) in (0, None)
+    assert "up to date" not in capsys.readouterr().err
+    drawn = {p.name: p.stat().st_mtime_ns for p in (out / "atlas").iterdir()}
+    assert cli.main(argv) in (0, None)
+    err = capsys.readouterr().err
+    assert "atlas: 3 figure(s)" in err and "(up to date: no point stored since it was drawn)" in err
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "atlas").iterdir()} == drawn
+    assert atlas_module.current_atlas(out)["figures"] == json.loads((out / "atlas" / "atlas.json").read_text())["figures"]
+    point = sorted((out / "points").iterdir())[0]
+    later = max(drawn.values()) + 10 ** 9
+    os.utime(point, ns=(later, later))  # stored after the drawing
+    assert atlas_module.current_atlas(out) is None
+    os.utime(point, ns=(0, 0))
+    assert atlas_module.current_atlas(out) is not None
+    monkeypatch.setattr(atlas_module, "_atlas_code", lambda: "the digest of other code")
+    assert atlas_module.current_atlas(out) is None
+    assert cli.main(argv) in (0, None)
+    assert "up to date" not in capsys.readouterr().err
+    assert json.loads((out / "atlas" / "atlas.json").read_text())["code"] == "the digest of other code"
 
 
 # ---- Dask -------------------------------------------------------------------------------

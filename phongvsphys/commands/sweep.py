@@ -67,9 +67,14 @@ def register(app: typer.Typer) -> None:
         typer.echo(f"{result.computed} computed ({result.failed} failed), {result.skipped} already stored, "
                    f"in {result.seconds:.1f} s{rate}", err=True)
         if atlas:
-            from ..sweep import write_atlas
+            from ..sweep import current_atlas, write_atlas
 
-            entry = write_atlas(out)
-            typer.echo(f"atlas: {len(entry['figures'])} figure(s) in {Path(out) / 'atlas'}", err=True)
+            # Drawn again only where a point was stored since, or the drawing code changed
+            # (9 figures of the example sweep take 8-9 s, most of a warm `make report`).
+            entry = current_atlas(out) if result.computed == 0 else None
+            kept = entry is not None
+            entry = entry or write_atlas(out)
+            typer.echo(f"atlas: {len(entry['figures'])} figure(s) in {Path(out) / 'atlas'}"
+                       f"{' (up to date: no point stored since it was drawn)' if kept else ''}", err=True)
             for sentence in entry["sentences"]:
                 typer.echo(f"  {sentence}", err=True)

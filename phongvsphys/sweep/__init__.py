@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from .spec import Spec, load_spec, parse_spec
 
-__all__ = ["Spec", "load_spec", "parse_spec", "run_sweep", "write_atlas", "atlas_section"]
+__all__ = ["Spec", "load_spec", "parse_spec", "run_sweep", "write_atlas", "current_atlas", "atlas_section"]
 
 
 def __getattr__(name):
@@ -20,7 +20,7 @@ def __getattr__(name):
     if name == "run_sweep":
         from .runner import run_sweep
         return run_sweep
-    if name in ("write_atlas", "atlas_section"):
+    if name in ("write_atlas", "current_atlas", "atlas_section"):
         from . import atlas
         return getattr(atlas, name)
     raise AttributeError(f"module 'phongvsphys.sweep' has no attribute {name!r}")

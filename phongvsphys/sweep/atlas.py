@@ -255,6 +255,7 @@ def write_atlas(directory) -> dict:
     drawing = tempfile.mkdtemp(prefix=ATLAS_DRAWINGS[0], dir=store.directory)  # hidden: no sweep looks in it
     try:
         entry = _draw_atlas(store, manifest, drawing)
+        entry["code"] = _atlas_code()
         with open(os.path.join(drawing, "atlas.json"), "w") as f:
             json.dump(entry, f, indent=1, default=str)
         _swap_folder(drawing, atlas_dir)
@@ -356,9 +357,16 @@ def _valid_entry(entry) -> bool:
             and all(count(entry.get(k)) for k in ("points", "failed", "validation_failed")))
 
 
-def _entry(directory) -> dict:
-    """The atlas entry of the sweep in ``directory``: its ``atlas.json`` if that is whole and
-    newer than the sweep's data, else drawn again (:func:`write_atlas`)."""
+def _atlas_code() -> str:
+    """A digest of the code that draws an atlas (this module and what it imports)."""
+    from ..versions import source_hash
+
+    return source_hash(__name__)
+
+
+def current_atlas(directory) -> dict | None:
+    """The atlas entry of the sweep in ``directory`` if its ``atlas.json`` is whole, newer than
+    the sweep's data and drawn by this code; else ``None`` (it is to be drawn again)."""
     atlas_json = os.path.join(directory, "atlas", "atlas.json")
     points_dir = os.path.join(directory, "points")
     newest = max([os.path.getmtime(os.path.join(directory, MANIFEST))]
@@ -370,16 +378,22 @@ def _entry(directory) -> dict:
                 entry = json.load(f)
         except (OSError, UnicodeDecodeError, ValueError):
             entry = None
-        if _valid_entry(entry):
+        if _valid_entry(entry) and entry.get("code") == _atlas_code():
             return entry
-    return write_atlas(directory)  # a damaged atlas is the sweep's own output: drawn again
+    return None
+
+
+def _entry(directory) -> dict:
+    """The atlas entry of the sweep in ``directory``: :func:`current_atlas`, else drawn again
+    (:func:`write_atlas`; a damaged or stale atlas is the sweep's own output)."""
+    return current_atlas(directory) or write_atlas(directory)
 
 
 def atlas_section(out_dir, notes: list | None = None) -> list:
     """The report's "Atlas" section: one entry per sweep found under ``out_dir`` (the report's
     output folder), as :func:`write_atlas` returns it, with the figures' and data's paths
-    made relative to ``out_dir``. An atlas older than its sweep's data, or damaged, is
-    redrawn. A sweep that cannot be read (a damaged ``sweep.json``) is left out, with a
+    made relative to ``out_dir``. An atlas older than its sweep's data, drawn by other code,
+    or damaged, is redrawn. A sweep that cannot be read (a damaged ``sweep.json``) is left out, with a
     one-line note appended to ``notes`` (a list; ``None``: the error is raised instead)."""
     import pyarrow as pa
 

@@ -193,10 +193,19 @@ class PointStore:
         return table.sort_by([("index", "ascending"), ("key", "ascending")])
 
     def write_manifest(self, manifest: dict) -> None:
-        """Write ``DIR/sweep.json`` (what the atlas and the report read) atomically."""
-        with atomic_file(Path(self.directory) / MANIFEST, ".tmp", prefix=".sweep-") as temporary:
+        """Write ``DIR/sweep.json`` (what the atlas and the report read) atomically; the same
+        description already there is left as it is (its time says when the sweep last changed,
+        which decides whether the atlas is drawn again)."""
+        text = json.dumps(manifest, indent=1, sort_keys=True)
+        path = Path(self.directory) / MANIFEST
+        try:
+            if path.read_text(encoding="utf-8") == text:
+                return
+        except (OSError, UnicodeDecodeError):
+            pass
+        with atomic_file(path, ".tmp", prefix=".sweep-") as temporary:
             with open(temporary, "w", encoding="utf-8") as f:
-                json.dump(manifest, f, indent=1, sort_keys=True)
+                f.write(text)
 
     def manifest(self) -> dict | None:
         """``DIR/sweep.json``, or ``None`` if there is none; a ``ValueError`` if it is not a
