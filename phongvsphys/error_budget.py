@@ -140,7 +140,7 @@ def _prepare(scene, width, height, spp, seed, size, stand_ins, albedo_samples: i
                          "each BSDF can be swapped for its stand-in; got a loaded mi.Scene")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2 ** 31:
         raise ValueError(f"seed must be an integer in 0..2^31-1, got {seed!r}")
-    source = open_scene(scene, width=width, height=height, spp=spp, size=size, **(parameters or {}))
+    source = open_scene(scene, width=width, height=height, spp=spp, size=size, parameters=parameters)
     authored = source.load()
     to_phong, to_microfacet, to_fresnel, records = choose_stand_ins(source, authored, stand_ins, albedo_samples)
     phong_scene = source.load(to_phong) if to_phong else authored

@@ -251,7 +251,7 @@ def _check_stand_in_ids(stand_ins: dict | None, scenes, parameters: dict | None 
     ids: set = set()
     for path in scenes:
         try:
-            ids |= {b.id for b in open_scene(path, **(parameters or {})).bsdfs if b.plugin in PHONG_PLUGINS}
+            ids |= {b.id for b in open_scene(path, parameters=parameters).bsdfs if b.plugin in PHONG_PLUGINS}
         except (ValueError, OSError):
             continue
     unknown = sorted(set(stand_ins) - ids)
@@ -274,7 +274,7 @@ def _render_scene(path: str, folder: Path, name: str, settings: dict, stand_ins:
 
     started = time.perf_counter()
     if stand_ins:
-        ids = {b.id for b in open_scene(path, **settings.get("parameters", {})).bsdfs if b.plugin in PHONG_PLUGINS}
+        ids = {b.id for b in open_scene(path, parameters=settings.get("parameters")).bsdfs if b.plugin in PHONG_PLUGINS}
         settings = dict(settings, stand_ins={k: v for k, v in stand_ins.items() if k in ids} or None)
     cache = SceneCache()
     key = scene_key(path, name, settings) if cache.enabled else None

@@ -37,7 +37,7 @@ def scene_files(path: str, parameters: dict | None = None) -> list[Path]:
     ``parameters``: values for the scene's ``$name`` attributes (``-D``), which may name its files."""
     from .scene_io import open_scene
 
-    _, _, state = open_scene(path, **(parameters or {})).parse()
+    _, _, state = open_scene(path, parameters=parameters).parse()
     files = [Path(str(f)) for f in state.files] or [Path(path)]
     folders = [f.resolve().parent for f in files]
     found = list(files)

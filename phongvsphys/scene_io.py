@@ -197,12 +197,10 @@ def _parse(parser, config, source, parameters, label):
         return parser.parse_file(config, source, **{k: str(v) for k, v in parameters.items()})
     except (RuntimeError, UnicodeDecodeError) as exc:
         from .legacy.upgrade_0x import legacy_hint  # a 0.x file that does not load: say how to upgrade it
-
         message = one_line(mitsuba_message(exc))
         undefined = re.search(r"undefined parameter: \$(\w+)", message)  # a 0.x file: upgrade it first
         hint = legacy_hint(source, label) or (f"; give it a value with -D {undefined[1]}=VALUE" if undefined else "")
         raise ValueError(f"cannot load scene {label}: {message}{hint}") from None
-
 
 
 def _children(state, index, object_type):
@@ -312,19 +310,21 @@ def _check_path(path: str) -> None:
 
 
 def open_scene(scene, width: int | None = None, height: int | None = None, spp: int | None = None,
-               size: int | None = None, **parameters) -> SceneSource:
+               size: int | None = None, parameters: dict | None = None, **more) -> SceneSource:
     """Parse ``scene`` and fix its film size and sample count: a :class:`SceneSource`.
 
     Parameters: ``scene``, a path to a Mitsuba XML file (or a Wavefront ``.obj``, imported by
     :func:`phongvsphys.legacy.obj_import.imported_scene`) or a ``load_dict`` dictionary;
     ``width`` / ``height`` / ``spp``, values for the film and sampler (``None``: the scene's
     own); ``size``, the long side in pixels with the scene's aspect ratio kept (instead of
-    ``width`` / ``height``); ``parameters``, values for the file's ``<default>`` entries.
+    ``width`` / ``height``); ``parameters`` (a dict: its names may be ``spp``, ``width``...)
+    and ``more`` (keywords), values for the file's ``$name`` attributes (``mitsuba -D``).
     Raises ``FileNotFoundError`` / ``IsADirectoryError`` for a bad path and ``ValueError``
     (one line, naming the scene) for anything Mitsuba refuses or would crash on.
     """
     import mitsuba as mi
 
+    parameters = {**more, **(parameters or {})}
     if isinstance(scene, (str, bytes, os.PathLike)):
         path = os.fsdecode(scene)
         _check_path(path)

@@ -47,6 +47,26 @@ def test_render_takes_the_scenes_values_from_minus_D(tmp_path, capsys):
     assert not np.array_equal(rendered(tmp_path, capsys), dark)  # the file's own ambient 0.15
 
 
+@pytest.mark.slow
+def test_a_define_may_name_the_film_and_sampler_values_that_options_also_set(tmp_path, capsys):
+    """Mitsuba scenes name their sample count and film ``$spp``, ``$width``, ``$height`` (the
+    names of ``open_scene``'s own arguments): ``-D spp=3`` is the scene's own count, which
+    ``--spp`` overrides."""
+    def image(*options):
+        path = tmp_path / f"x{len(list(tmp_path.iterdir()))}.exr"
+        assert cli.main(["render", str(POINT), "--step", "lecture", "-o", str(path), "--size", "16", *options]) == 0, \
+            capsys.readouterr().err
+        return np.asarray(mi.Bitmap(str(path)))
+
+    three = image("-D", "spp=3")
+    np.testing.assert_array_equal(three, image("--spp", "3"))
+    assert not np.array_equal(three, image())  # the file's own 16
+    np.testing.assert_array_equal(image("-D", "spp=3", "--spp", "5"), image("--spp", "5"))
+    own = phongvsphys.budget(str(POINT), size=16, spp=None, shapley_spp=1, validation_spp=2,
+                             parameters={"spp": "2", "width": "40", "height": "20"})
+    assert (own.spp, own.width, own.height) == (2, 16, 8)  # the 2:1 film of the defines, at --size 16
+
+
 @pytest.mark.parametrize("define", ["intensity", "1x=2", "=3"])
 def test_a_malformed_define_is_one_line_and_writes_nothing(tmp_path, capsys, define):
     path = tmp_path / "x.exr"

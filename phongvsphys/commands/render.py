@@ -93,7 +93,7 @@ def object_pixels(scene: str, size: int | None, spp: int | None, seed: int, para
     from ..render.gbuffer import gbuffer
     from ..scene_io import open_scene
 
-    source = open_scene(scene, size=size, spp=spp, **(parameters or {}))
+    source = open_scene(scene, size=size, spp=spp, parameters=parameters)
     loaded = source.load()
     gb = gbuffer(loaded, spp=source.spp, seed=seed)
     index = np.asarray(gb.shape_index).reshape(gb.height, gb.width, gb.spp)
@@ -167,7 +167,7 @@ def register(app: typer.Typer) -> None:
         phongvsphys.backend.set_tool_variant(variant)
         from ..scene_io import open_scene
 
-        film = open_scene(str(scene), size=size, spp=spp, **parameters)
+        film = open_scene(str(scene), size=size, spp=spp, parameters=parameters)
         check_memory(film.width, film.height, film.spp, step)
         image = phongvsphys.render_step(str(scene), step, spp=spp, seed=seed, size=size, parameters=parameters)
         factor = exposure_factor(str(scene), step, image, match, exposure, size, spp, seed, parameters)
