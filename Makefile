@@ -25,12 +25,17 @@ report: setup
 	$(PVP) sweep sweeps/gold_plastic.toml --out $(OUT)/sweep_gold_plastic
 	$(PVP) report --out $(OUT)
 
+# Test worker processes (pytest-xdist), one per core of the project's 2-core machine; each test
+# file runs in one worker, so its module fixtures are made once. A single process leaves a core
+# idle in the suite's Python and NumPy phases: 617 s in one against 336 s in two (2-core AVX2 host).
+TEST_WORKERS ?= 2
+
 test: setup
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 # The edit-and-test loop: everything but the tests marked slow (under a minute on 2 cores).
 test-fast: setup
-	$(PY) -m pytest -q -m "not slow"
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m "not slow"
 
 # The README's commands that take minutes (make report, fit --all, bench, the cluster sweep...),
 # run as written; CI runs it after `make test` (about 15 minutes on 2 cores).
