@@ -17,6 +17,19 @@ def one_error_line(stderr: str) -> str:
     return errors[0]
 
 
+def rendered_step(tmp_path: Path, capsys, scene, *options, step: str = "lecture"):
+    """``phongvsphys render SCENE --step STEP -o NEW.exr OPTIONS`` into a new file under
+    ``tmp_path``; the image it wrote, an (H, W, 3) array. Fails with the command's stderr."""
+    import mitsuba as mi
+    import numpy as np
+
+    from phongvsphys import cli
+
+    path = tmp_path / f"{step}{len(list(tmp_path.iterdir()))}.exr"
+    assert cli.main(["render", str(scene), "--step", step, "-o", str(path), *options]) == 0, capsys.readouterr().err
+    return np.asarray(mi.Bitmap(str(path)))
+
+
 def headless_chromium(width: int, height: int, logging: bool = False):
     """Debian's Chromium under selenium, headless, with a profile folder of its own (the flags
     the README's set-up notes give), its window ``width`` x ``height``; ``logging``: keep the

@@ -5,12 +5,13 @@ Tiny renders (16 px, 2 spp): the checks are of the scale applied, against the re
 
 from pathlib import Path
 
-import mitsuba as mi
 import numpy as np
 import pytest
 
 import phongvsphys
 from phongvsphys import cli, metrics
+
+from helpers import rendered_step
 
 ROOT = Path(__file__).resolve().parents[1]
 SPHERES = ROOT / "scenes" / "phong_spheres.xml"
@@ -23,10 +24,7 @@ def _variant():
 
 
 def rendered(tmp_path, capsys, *options, step="lecture") -> np.ndarray:
-    path = tmp_path / f"{step}{len(list(tmp_path.iterdir()))}.exr"
-    assert cli.main(["render", str(SPHERES), "--step", step, "-o", str(path), *SMALL, *options]) == 0, \
-        capsys.readouterr().err
-    return np.asarray(mi.Bitmap(str(path)))
+    return rendered_step(tmp_path, capsys, SPHERES, *SMALL, *options, step=step)
 
 
 @pytest.mark.slow

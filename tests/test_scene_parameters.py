@@ -15,24 +15,20 @@ import phongvsphys
 from phongvsphys import cli
 from phongvsphys.report_cache import scene_files, scene_key
 
-from helpers import one_error_line
-
-ROOT = Path(__file__).resolve().parents[1]
-#: The lecture's sphere lit by a point light of intensity $intensity and an ambient $ambient.
-POINT = ROOT / "scenes" / "lecture_point.xml"
-SMALL = ["--size", "16", "--spp", "2"]
-
+from helpers import one_error_line, rendered_step
 
 @pytest.fixture(autouse=True, scope="module")
 def _variant():
     phongvsphys.set_variant("llvm_ad_rgb")
 
 
+#: The lecture's sphere lit by a point light of intensity $intensity and an ambient $ambient.
+POINT = Path(__file__).resolve().parents[1] / "scenes" / "lecture_point.xml"
+SMALL = ["--size", "16", "--spp", "2"]
+
+
 def rendered(tmp_path, capsys, *options) -> np.ndarray:
-    path = tmp_path / f"lecture{len(list(tmp_path.iterdir()))}.exr"
-    assert cli.main(["render", str(POINT), "--step", "lecture", "-o", str(path), *SMALL, *options]) == 0, \
-        capsys.readouterr().err
-    return np.asarray(mi.Bitmap(str(path)))
+    return rendered_step(tmp_path, capsys, POINT, *SMALL, *options)
 
 
 @pytest.mark.slow
@@ -53,10 +49,7 @@ def test_a_define_may_name_the_film_and_sampler_values_that_options_also_set(tmp
     names of ``open_scene``'s own arguments): ``-D spp=3`` is the scene's own count, which
     ``--spp`` overrides."""
     def image(*options):
-        path = tmp_path / f"x{len(list(tmp_path.iterdir()))}.exr"
-        assert cli.main(["render", str(POINT), "--step", "lecture", "-o", str(path), "--size", "16", *options]) == 0, \
-            capsys.readouterr().err
-        return np.asarray(mi.Bitmap(str(path)))
+        return rendered_step(tmp_path, capsys, POINT, "--size", "16", *options)
 
     three = image("-D", "spp=3")
     np.testing.assert_array_equal(three, image("--spp", "3"))
