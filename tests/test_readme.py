@@ -21,6 +21,7 @@ RUN = {
     "phongvsphys scenes",
     "phongvsphys render scenes/cornell_box.xml --step lecture --match reference --size 32 --spp 4 -o lecture.png",
     "phongvsphys render scenes/cornell_box.xml --step fresnel --exposure 1 --size 32 --spp 4 -o reference.exr",
+    "phongvsphys render scenes/lecture_point.xml --step lecture -D intensity=1.7 --size 32 --spp 4 -o brighter.png",
     "phongvsphys upgrade tests/data/legacy_phong_0.5.xml -o upgraded.xml",
     "phongvsphys report scenes/cornell_box.xml --quick --out reports/quick",
 }
