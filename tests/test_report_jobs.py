@@ -73,6 +73,20 @@ def test_two_processes_write_the_page_one_process_writes(tmp_path, monkeypatch):
     assert helpers[0].process.poll() is not None and not helpers[0].folder.exists()  # stopped, folder gone
 
 
+def test_the_helper_renders_the_scenes_with_their_minus_D_values(tmp_path, monkeypatch):
+    """The helper reads the report's settings from its job file: the scene it computes has the
+    values given with -D (``parameters=``), as the report's own process would render it."""
+    phongvsphys.set_variant("llvm_ad_rgb")
+    values = {"ambient": "0", "intensity": "1.7"}  # lecture_point's; phong_spheres has neither
+    alone = report.build_report(SCENES[::-1], tmp_path / "one", jobs=1, parameters=values, **TINY)
+    calls, helpers = _counting_render_scene(monkeypatch, helper_first=True)
+    shared = report.build_report(SCENES[::-1], tmp_path / "two", jobs=2, parameters=values, **TINY)
+    assert calls == SCENES[-1:]  # the helper computed lecture_point, the last scene
+    assert _without_timings(shared["scenes"]) == _without_timings(alone["scenes"])
+    plain = report.build_report(SCENES[:1], tmp_path / "plain", jobs=1, **TINY)
+    assert _without_timings(plain["scenes"][0]["budget"]) != _without_timings(shared["scenes"][1]["budget"])
+
+
 def test_a_scene_the_helper_fails_fails_as_it_does_in_one_process(tmp_path, monkeypatch):
     phongvsphys.set_variant("llvm_ad_rgb")
     scenes = [SCENES[0], _broken_scene(tmp_path)]  # the helper takes the last one, and fails it
