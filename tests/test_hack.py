@@ -327,6 +327,44 @@ def _lone_sphere_scene(radius=1.0, distance=5.0, fov=30.0, res=48, emitters="", 
     return mi.load_dict(scene)
 
 
+def test_the_gbuffer_traces_its_rays_once_for_the_normals_shadow_rays_leave_along():
+    """Every shade reads the geometric normal (shadow rays leave along it): it is evaluated in
+    the G-buffer's own kernel, so reading it launches nothing. Left lazy, its first read traced
+    every primary ray again (0.5 s a G-buffer at the budget's 256 x 256 x 64)."""
+    import drjit as dr
+
+    from phongvsphys.hack import gbuffer
+
+    scene = _lone_sphere_scene(radius=1.2, res=24)  # held: a lazy value would trace in it
+    gb = gbuffer(scene, spp=3, seed=1)
+    dr.set_flag(dr.JitFlag.KernelHistory, True)
+    try:
+        dr.kernel_history_clear()
+        normal = gb.geometric_normal
+        dr.eval(normal)
+        assert [k for k in dr.kernel_history() if k.get("operation_count")] == []
+    finally:
+        dr.set_flag(dr.JitFlag.KernelHistory, False)
+    hit = np.asarray(gb.shape_index) == 0
+    p, n = np.asarray(gb.position).T[hit], np.asarray(normal).T[hit]
+    np.testing.assert_allclose(n, p / 1.2, atol=1e-5)  # the sphere's outward normal, as traced
+
+
+def test_a_gbuffer_of_a_scene_no_one_else_holds_can_still_read_its_lazy_fields():
+    """The interaction's fields the G-buffer does not evaluate (uv, for textures) are traced in
+    its scene when first read: the G-buffer holds the scene, so a scene loaded for it alone
+    (here a dictionary's, dropped at once) stays alive for them. Freed, that read was a
+    segmentation fault."""
+    import gc
+
+    from phongvsphys.hack import gbuffer
+
+    gb = gbuffer(_lone_sphere_scene(radius=1.2, res=16), spp=2, seed=3)
+    gc.collect()
+    uv = np.asarray(gb.interaction.uv).T[np.asarray(gb.shape_index) == 0]
+    assert uv.size and np.all((uv >= 0.0) & (uv <= 1.0))
+
+
 def test_gbuffer_lies_on_the_sphere_with_outward_normals():
     from phongvsphys.hack import gbuffer
 

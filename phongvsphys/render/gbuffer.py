@@ -29,7 +29,9 @@ class GBuffer:
     ``emitted`` (``mi.Color3f``: radiance of an emitter seen directly, see the module
     docstring), ``weight`` (``mi.Color3f``: the sensor's importance weight, 1 for a
     perspective camera), ``width``, ``height``, ``spp``, ``interaction`` (Mitsuba's
-    ``SurfaceInteraction3f`` of each ray, where textures are evaluated).
+    ``SurfaceInteraction3f`` of each ray, where textures are evaluated), ``scene`` (the
+    ``mi.Scene`` traced: held, because the interaction's other fields stay lazy and are
+    traced in it when first read; a scene freed under them would be a segmentation fault).
     """
 
     position: object
@@ -43,6 +45,7 @@ class GBuffer:
     height: int
     spp: int
     interaction: object = None
+    scene: object = None
 
     @property
     def geometric_normal(self):
@@ -113,8 +116,10 @@ def gbuffer(scene, spp: int = 1, seed: int = 0) -> GBuffer:
     emitted = mi.Color3f(si.emitter(scene).eval(si))
     gb = GBuffer(position=mi.Point3f(si.p), normal=mi.Vector3f(si.sh_frame.n), eye=mi.Point3f(ray.o),
                  direction=mi.Vector3f(ray.d), shape_index=shape_index, emitted=emitted, weight=mi.Color3f(weight),
-                 width=width, height=height, spp=spp, interaction=si)
-    dr.eval(gb.position, gb.normal, gb.eye, gb.direction, gb.shape_index, gb.emitted, gb.weight)
+                 width=width, height=height, spp=spp, interaction=si, scene=scene)
+    # The geometric normal (every shadow ray leaves along it) in the same kernel: left lazy, it
+    # traced all the rays again when first read (0.5 s a G-buffer at 256 x 256 x 64 on 2 cores).
+    dr.eval(gb.position, gb.normal, gb.eye, gb.direction, gb.shape_index, gb.emitted, gb.weight, si.n)
     return gb
 
 
