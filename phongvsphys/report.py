@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import math
 import os
-import re
 import shlex
 import shutil
 import subprocess
@@ -232,9 +231,11 @@ _one_line = exception_line  # its former name here
 def _checked_parameters(parameters: dict | None) -> dict:
     """``parameters`` (name -> value) as a dict of strings, or ``ValueError`` naming a name that
     no ``$name`` attribute can have (letters, digits and ``_``, not first a digit)."""
+    from .scene_io import PARAMETER_NAME
+
     checked = {}
     for name, value in (parameters or {}).items():
-        if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+        if not isinstance(name, str) or not PARAMETER_NAME.fullmatch(name):
             raise ValueError(f"scene parameter {name!r}: a name of letters, digits and _ (as $name in the scene)")
         checked[name] = value if isinstance(value, str) else str(value)
     return checked

@@ -35,6 +35,8 @@ MAX_RAYS = 1 << 28
 
 #: The BSDF plugins on the Phong side (the lecture's model) of a comparison.
 PHONG_PLUGINS = ("phong",)
+#: A ``$name`` Mitsuba's parser substitutes (``-D name=value``): letters, digits, ``_``, not first a digit.
+PARAMETER_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
 def _parser():
@@ -317,8 +319,7 @@ def open_scene(scene, width: int | None = None, height: int | None = None, spp: 
     :func:`phongvsphys.legacy.obj_import.imported_scene`) or a ``load_dict`` dictionary;
     ``width`` / ``height`` / ``spp``, values for the film and sampler (``None``: the scene's
     own); ``size``, the long side in pixels with the scene's aspect ratio kept (instead of
-    ``width`` / ``height``); ``parameters`` (a dict: its names may be ``spp``, ``width``...)
-    and ``more`` (keywords), values for the file's ``$name`` attributes (``mitsuba -D``).
+    ``width`` / ``height``); ``parameters`` (a dict) and ``more``: the file's ``$name`` values (-D).
     Raises ``FileNotFoundError`` / ``IsADirectoryError`` for a bad path and ``ValueError``
     (one line, naming the scene) for anything Mitsuba refuses or would crash on.
     """
@@ -382,8 +383,7 @@ def open_scene(scene, width: int | None = None, height: int | None = None, spp: 
             entry.shapes.append(shape_id)
     return SceneSource(label=label, path=path, width=width, height=height, spp=spp,
                        bsdfs=[bsdfs[i] for i in sorted(bsdfs)], notes=notes,
-                       defaults=declared_defaults(path) if path else {}, _source=source,
-                       _parameters=dict(parameters))
+                       defaults=declared_defaults(path) if path else {}, _source=source, _parameters=dict(parameters))
 
 
 def declared_defaults(path: str) -> dict:
@@ -434,9 +434,9 @@ def load_scene(scene, **parameters):
 
     Parameter ``scene``: a ``str`` / ``os.PathLike`` path or an ``mi.Scene``. ``parameters``:
     ``width`` / ``height`` / ``spp`` for the film and sampler, and values for the file's
-    ``<default name=... />`` entries (e.g. ``ambient=0``), paths only. A file is parsed by
-    :func:`open_scene` (its pixel filter made a box).
-    Raises ``FileNotFoundError`` naming a missing file and ``ValueError`` for anything else.
+    ``$name`` attributes (e.g. ``ambient=0``), paths only. A file is parsed by :func:`open_scene`
+    (its pixel filter made a box). Raises ``FileNotFoundError`` naming a missing file and
+    ``ValueError`` for anything else.
     """
     import mitsuba as mi
     if isinstance(scene, mi.Scene):

@@ -122,3 +122,11 @@ def test_the_report_states_its_parameters_and_the_command_that_repeats_them(tmp_
     assert json.loads((plain / "report.json").read_text())["settings"]["parameters"] is None
     assert cli.main(["report", str(POINT), "--out", str(tmp_path / "bad"), *SMALL, "-D", "no value"]) == 2
     assert "-D" in one_error_line(capsys.readouterr().err) and not (tmp_path / "bad").exists()
+
+
+def test_the_python_api_refuses_a_name_no_scene_can_have_before_any_work(tmp_path):
+    from phongvsphys import report
+
+    with pytest.raises(ValueError, match="'1x'"):
+        report.build_report([str(POINT)], tmp_path / "out", size=16, spp=2, parameters={"1x": "2"})
+    assert not (tmp_path / "out").exists()

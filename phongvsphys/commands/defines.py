@@ -4,10 +4,6 @@ the value where none is given). ``upgrade``, ``report`` and ``render`` take it."
 
 from __future__ import annotations
 
-import re
-
-#: A ``$name`` Mitsuba's parser substitutes: letters, digits and ``_``, not first a digit.
-NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 #: The option's help, one for every command that takes it.
 HELP = "A value for $NAME in the scene and its includes (as mitsuba -D); repeatable."
 
@@ -19,11 +15,12 @@ def parse_defines(defines, command: str = "upgrade") -> dict:
     the error. A malformed one, or one name given twice with two values, is a one-line
     ``UserError``."""
     from ..errors import UserError
+    from ..scene_io import PARAMETER_NAME
 
     parameters: dict = {}
     for define in defines or ():
         name, equals, value = define.partition("=")
-        if not equals or not NAME.fullmatch(name):
+        if not equals or not PARAMETER_NAME.fullmatch(name):
             raise UserError(f"{command}: -D {define!r}: give -D name=value (a name of letters, digits and _)")
         if name in parameters and parameters[name] != value:
             raise UserError(f"{command}: -D {name}= given twice ({parameters[name]!r} and {value!r}); give it once")
