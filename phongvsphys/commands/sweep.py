@@ -71,7 +71,7 @@ def register(app: typer.Typer) -> None:
 
             # Drawn again only where a point was stored since, or the drawing code changed
             # (9 figures of the example sweep take 8-9 s, most of a warm `make report`).
-            entry = current_atlas(out) if result.computed == 0 else None
+            entry = current_atlas(out)
             kept = entry is not None
             entry = entry or write_atlas(out)
             typer.echo(f"atlas: {len(entry['figures'])} figure(s) in {Path(out) / 'atlas'}"
