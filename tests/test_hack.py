@@ -350,6 +350,34 @@ def test_the_gbuffer_traces_its_rays_once_for_the_normals_shadow_rays_leave_alon
     np.testing.assert_allclose(n, p / 1.2, atol=1e-5)  # the sphere's outward normal, as traced
 
 
+def test_the_interaction_textures_read_is_evaluated_in_one_kernel_once():
+    """A textured material reads the whole interaction (uv and the rest) at its rays: all its
+    fields come from one kernel, one trace, the first time and from memory after. A gather of
+    the lazy interaction evaluated them one by one, each kernel tracing every ray again."""
+    import drjit as dr
+    import mitsuba as mi
+
+    from phongvsphys.hack import gbuffer
+
+    scene = _lone_sphere_scene(radius=1.2, res=16)
+    gb = gbuffer(scene, spp=2, seed=3)
+    dr.set_flag(dr.JitFlag.KernelHistory, True)
+    try:
+        dr.kernel_history_clear()
+        si = gb.evaluated_interaction()
+        first = [k for k in dr.kernel_history() if k.get("operation_count")]
+        rays = dr.arange(mi.UInt32, 7)
+        dr.eval(dr.gather(type(si), gb.evaluated_interaction(), rays))
+        again = [k for k in dr.kernel_history() if k.get("operation_count")]
+    finally:
+        dr.set_flag(dr.JitFlag.KernelHistory, False)
+    assert len(first) == 1
+    assert len(again) <= 1 and all(k["size"] == 7 for k in again)  # the gather itself, no trace
+    hit = np.asarray(gb.shape_index) == 0
+    uv = np.asarray(si.uv).T[hit]
+    assert uv.size and np.all((uv >= 0.0) & (uv <= 1.0))
+
+
 def test_a_gbuffer_of_a_scene_no_one_else_holds_can_still_read_its_lazy_fields():
     """The interaction's fields the G-buffer does not evaluate (uv, for textures) are traced in
     its scene when first read: the G-buffer holds the scene, so a scene loaded for it alone

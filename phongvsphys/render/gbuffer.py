@@ -47,6 +47,16 @@ class GBuffer:
     interaction: object = None
     scene: object = None
 
+    def evaluated_interaction(self):
+        """:attr:`interaction` with every field in memory, evaluated in one kernel the first
+        time (a no-op after): a gather of the lazy interaction evaluated its fields one by one,
+        each kernel tracing all the rays again (ten kernels, 1.4 s a G-buffer of a textured
+        scene at 256 x 192 x 64 on 2 cores)."""
+        import drjit as dr
+
+        dr.eval(self.interaction)
+        return self.interaction
+
     @property
     def geometric_normal(self):
         """The geometric normal of each hit (``mi.Vector3f``), which shadow rays leave along."""

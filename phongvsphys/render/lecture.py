@@ -80,7 +80,7 @@ class LectureRenderer:
 
         if not textures:
             return None
-        si = dr.gather(type(self.gbuffer.interaction), self.gbuffer.interaction, rays)
+        si = dr.gather(type(self.gbuffer.interaction), self.gbuffer.evaluated_interaction(), rays)
         return {name: mi.Color3f(texture.eval(si)) for name, texture in textures.items()}
 
     def render(self, convention="lecture", shadows: bool = False, monte_carlo: bool = False) -> np.ndarray:
