@@ -29,13 +29,14 @@ report: setup
 # file runs in one worker, so its module fixtures are made once. A single process leaves a core
 # idle in the suite's Python and NumPy phases: 617 s in one against 336 s in two (2-core AVX2 host).
 TEST_WORKERS ?= 2
+PYTEST := $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 test: setup
-	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
+	$(PYTEST)
 
 # The edit-and-test loop: everything but the tests marked slow (under a minute on 2 cores).
 test-fast: setup
-	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m "not slow"
+	$(PYTEST) -m "not slow"
 
 # The README's commands that take minutes (make report, fit --all, bench, the cluster sweep...),
 # run as written; CI runs it after `make test` (about 15 minutes on 2 cores).

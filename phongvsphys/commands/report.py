@@ -9,8 +9,6 @@ from typing import List, Optional
 import typer
 
 from ..catalogue import default_scenes  # noqa: F401 - `phongvsphys scenes` lists the same scenes
-
-
 from .defines import HELP as DEFINE_HELP, parse_defines
 
 
